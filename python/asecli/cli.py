@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 
 EPILOG_FLUTTER = """examples:
@@ -194,7 +193,111 @@ def _build_parser():
     qs.add_argument("--json", action="store_true")
     qs.add_argument("--quiet", action="store_true")
     _add_simulate_parser(sub, raw)
+    _add_case_parsers(sub, raw)
     return p
+
+
+def _runner_options(p):
+    p.add_argument("--report", metavar="DIR", help="write report.md/.html, PNGs and JSON here")
+    p.add_argument("--quick", action="store_true",
+                   help="coarser scans and shorter simulations (same synthesis)")
+    p.add_argument("--force", action="store_true", help="recompute every stage (ignore the cache)")
+    p.add_argument("--cache", metavar="DIR",
+                   help="stage cache (default $ASECLI_CACHE or ~/.cache/asecli)")
+    p.add_argument("--jobs", type=int, default=1, metavar="N",
+                   help="worker processes for independent stages/cases (default 1)")
+    p.add_argument("--reference", metavar="FILE",
+                   help="TOML/JSON of reference values keyed like case_summary.json: adds "
+                        "'ours vs reference' columns")
+    p.add_argument("--timeout", type=float, default=600.0,
+                   help="wall-time limit of each synthesis worker [s] (default 600)")
+    p.add_argument("--json", action="store_true")
+    p.add_argument("--quiet", action="store_true")
+
+
+def _add_case_parsers(sub, raw):
+    c = sub.add_parser("case", help="one case study end to end: synthesis, reduction, "
+                       "analyses, simulations, report", formatter_class=raw, epilog="""examples:
+  asecli case 1 --report out/case01
+  asecli case 3 --report out/case03 --jobs 2 --reference published.toml
+  asecli case data/cases/case10.toml --report out/case10 --quick""")
+    c.add_argument("case", help="1-13 (bundled case) or a case file")
+    _runner_options(c)
+    r = sub.add_parser("reproduce", help="all case studies and the comparison report",
+                       formatter_class=raw, epilog="""examples:
+  asecli reproduce --report out/all --jobs 2
+  asecli reproduce --report out/quick --quick --cases 1 4 10""")
+    r.add_argument("--cases", type=int, nargs="+", metavar="N", help="subset of 1-13")
+    _runner_options(r)
+
+
+def _runner_setup(a):
+    """Grid, cache and reference of ``case``/``reproduce``; the reference file is read
+    before any computation so that a bad one is refused at once."""
+    from .cache import StageCache
+    from .case_study import FULL, QUICK
+
+    if a.jobs < 1:
+        from .errors import InvalidInput
+
+        raise InvalidInput(f"--jobs {a.jobs}: must be >= 1")
+    ref = None
+    if a.reference:
+        from .reference import load_reference
+
+        ref = load_reference(a.reference)
+    return QUICK if a.quick else FULL, StageCache(a.cache, force=a.force), ref
+
+
+def cmd_case(a):
+    from .case_study import run_case
+
+    grid, cache, ref = _runner_setup(a)
+    s = run_case(a.case, a.report, grid=grid, cache=cache, jobs=a.jobs, timeout=a.timeout,
+                 reference=ref, progress=_stage(a))
+    d, an = s["design"], s["analysis"]
+
+    def lim(q, f):
+        return "none in range" if q is None else f"{q:.1f} Pa at {f:.3f} Hz"
+
+    lines = [f"case {s['case']} ({d['method']}-method, {d['type']}): controller "
+             f"{d['controller_states']} → {d['reduced_states']} states, reduced weighted norm "
+             f"{d['weighted_norm_reduced'] if d['weighted_norm_reduced'] is None else format(d['weighted_norm_reduced'], '.5g')}",
+             f"upper instability {lim(an['q_upper'], an['f_upper_hz'])}, lower "
+             f"{lim(an['q_lower'], an['f_lower_hz'])} (open loop "
+             f"{lim(an['open_loop']['q_upper'], an['open_loop']['f_upper_hz'])})"]
+    if "reference" in s:
+        lines.append(f"reference: {s['reference']['checked']} values, "
+                     f"{s['reference']['disagreements']} outside tolerance")
+    if a.report:
+        lines.append(f"report written to {a.report}")
+    _emit(s, a.json, "\n".join(lines))
+
+
+def cmd_reproduce(a):
+    from .progress import ProgressBar
+    from .reproduce import ALL_CASES, reproduce
+
+    grid, cache, ref = _runner_setup(a)
+    s = reproduce(a.report, cases=a.cases or ALL_CASES, grid=grid, cache=cache, jobs=a.jobs,
+                  timeout=a.timeout, reference=ref,
+                  progress=ProgressBar("reproduce", not a.quiet), say=_stage(a))
+    lines = [f"{len(s['cases'])} cases ({s['grid']} grid) in {s['time_s']:.0f} s"]
+    def q(x):
+        return "none in range" if x is None else f"{x:.1f} Pa"
+
+    lines += [f"  case {r['case']:2d}: " + (r["error"] if "error" in r else
+              f"q upper {q(r['q_upper'])}, lower {q(r['q_lower'])}") for r in s["cases"]]
+    if "reference" in s:
+        lines.append(f"reference: {s['reference']['checked']} values, "
+                     f"{s['reference']['disagreements']} outside tolerance")
+    if a.report:
+        lines.append(f"report written to {a.report}")
+    _emit(s, a.json, "\n".join(lines))
+    if s["failed"]:
+        from .errors import NumericalError
+
+        raise NumericalError(f"cases {s['failed']} failed (see the report)")
 
 
 def _load(a, move=True):
@@ -721,7 +824,7 @@ def _write_rows_csv(path, rows):
                         for v in (row[k] for k in keys)])
 
 
-COMMANDS = {"synth": cmd_synth, "analyze": cmd_analyze, "qstudy": cmd_qstudy,
+COMMANDS = {"case": cmd_case, "reproduce": cmd_reproduce, "synth": cmd_synth, "analyze": cmd_analyze, "qstudy": cmd_qstudy,
             "simulate": cmd_simulate,
             "robust-flutter": cmd_robust_flutter, "flutter": cmd_flutter, "sweep": cmd_sweep,
             "envelope": cmd_envelope, "matchpoint": cmd_matchpoint, "lco": cmd_lco,

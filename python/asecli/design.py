@@ -13,16 +13,15 @@ import dataclasses
 import math
 import time
 from pathlib import Path
-from typing import Optional
 
 import numpy as np
 
 from .cases import Case
 from .controller import Controller, make_controller, synthesis_provenance
-from .errors import InvalidInput, NumericalError
+from .errors import InvalidInput
 from .plant import GeneralisedPlant
 from .reduction import ReductionStudy, reduce, reduction_study
-from .synthesis import (H2Result, HinfResult, NormTable, closed_loop, h2_norm,
+from .synthesis import (HinfResult, NormTable, closed_loop, h2_norm,
                         h2_synthesis, hinf_synthesis, io_norm_table)
 
 __all__ = ["Design", "design_controller", "balanced", "loop_measures", "d11", "reduced_path", "INPUT_UNITS", "OUTPUT_UNITS"]
@@ -166,7 +165,7 @@ def design_controller(case: Case, *, timeout: float = 300.0, progress=None) -> D
     t0 = time.perf_counter()
     say(f"assembling the {case.method}-method plant at q = {case.design.q:.1f} Pa")
     plant = case.plant()
-    n, m, p = plant.P.nstates, plant.P.ninputs, plant.P.noutputs
+    m, p = plant.P.ninputs, plant.P.noutputs
     say(f"{plant.n_states} states, {m} inputs, {p} outputs; {case.synthesis} synthesis")
     if case.synthesis == "mu":
         from .dk import dk_synthesis

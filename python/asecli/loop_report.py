@@ -6,6 +6,7 @@ import json
 import math
 import time
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Optional, Sequence
 
 import numpy as np
@@ -13,11 +14,10 @@ import numpy as np
 from . import analysis as an
 from .cases import Case
 from .controller import Controller
-from .errors import InvalidInput
 from .flutter import envelope, flutter
 from .report import write_report
 
-__all__ = ["analyze", "default_q_range", "loop_checks"]
+__all__ = ["analyze", "compute", "render", "default_q_range", "loop_checks"]
 
 # Searched q span on either side of the design point, in multiples of the larger of
 # q0 and the open-loop flutter q at the design airspeed: a controller that suppresses
@@ -101,6 +101,22 @@ def analyze(case: Case, controller: Controller, out: Optional[Path] = None, *,
             machs: Optional[Sequence[float]] = None, progress=None) -> dict:
     """Run the standard analyses; write the report into ``out`` when given. Returns the
     summary (also ``out/summary.json``)."""
+    result = compute(case, controller, q_values=q_values, q_range=q_range,
+                     envelope_altitudes=envelope_altitudes, machs=machs, progress=progress)
+    if out is not None:
+        render(Path(out), case, controller, result)
+    return result["summary"]
+
+
+def compute(case: Case, controller: Controller, *, q_values: Sequence[float] = (),
+            q_range: Optional[Sequence[float]] = None,
+            envelope_altitudes: Optional[Sequence[float]] = None,
+            machs: Optional[Sequence[float]] = None, lco_points: int = LCO_POINTS,
+            locus_points: int = 241, mach_line_altitudes=MACH_LINE_ALTITUDES,
+            simulate: bool = True, progress=None) -> dict:
+    """The standard analyses as JSON-ready data: ``{"summary": ..., "plots": ...}``
+    (``plots`` holds the root locus and the frequency responses the figures need), so
+    that :func:`render` can redraw the report from a cached result."""
     say = progress or (lambda msg: None)
     t0 = time.perf_counter()
     an.check_signals(controller)
@@ -120,18 +136,18 @@ def analyze(case: Case, controller: Controller, out: Optional[Path] = None, *,
     qs = _q_points(mu, q_values)
     say(f"command → pitch responses at {len(qs)} dynamic pressures")
     responses = [an.command_response(model, controller, U, q) for q in qs]
-    locus_q = np.linspace(rng[0], rng[1], 241)
+    locus_q = np.linspace(rng[0], rng[1], locus_points)
     locus = an.root_locus(model, controller, U, q0, locus_q)
     checks = loop_checks(case, controller)
     lco_top = mu.upper.q if mu.upper else rng[1]
-    lco_q = np.linspace(max(0.0, mu.lower.q if mu.lower else 0.0), lco_top, LCO_POINTS)
+    lco_q = np.linspace(max(0.0, mu.lower.q if mu.lower else 0.0), lco_top, lco_points)
     say(f"describing-function LCO of the closed loop at {len(lco_q)} dynamic pressures")
     lco = [an.closed_loop_lco(model, controller, U, q, FREEPLAYS_DEG) for q in lco_q]
     if model.compressible:
         machs = list(machs) if machs else [model.mach]
         say(f"stability along the Mach lines {machs} with the controller")
         env = {"mach_lines": an.closed_loop_mach_lines(model, controller, machs,
-                                                        MACH_LINE_ALTITUDES)}
+                                                        mach_line_altitudes)}
     else:
         alts = list(envelope_altitudes) if envelope_altitudes is not None else \
             list(np.arange(-30000.0, 20001.0, 5000.0))
@@ -145,8 +161,10 @@ def analyze(case: Case, controller: Controller, out: Optional[Path] = None, *,
     def freq(x):
         return None if x is None else x.frequency_hz
 
-    say("step responses and freeplay runs in time simulation")
-    sims = _simulations(case, controller, mu)
+    sims = None
+    if simulate:
+        say("step responses and freeplay runs in time simulation")
+        sims = _simulations(case, controller, mu)
 
     summary = {
         "case": case.number if case.number is not None else case.path.stem,
@@ -171,9 +189,32 @@ def analyze(case: Case, controller: Controller, out: Optional[Path] = None, *,
         "simulation": sims,
         "time_s": time.perf_counter() - t0,
     }
-    if out is not None:
-        _write(Path(out), case, controller, summary, mu, p, responses, locus, locus_q)
-    return summary
+    plots = {"locus": {"q": [float(q) for q in locus_q],
+                       "modes": [{"label": m.label,
+                                  "re": np.real(m.eigenvalues).tolist(),
+                                  "im": np.imag(m.eigenvalues).tolist()} for m in locus.modes]},
+             "responses": [{**r.to_dict(), "frequency_hz": r.frequency_hz.tolist(),
+                            "magnitude": r.magnitude.tolist(), "phase_deg": r.phase_deg.tolist()}
+                           for r in responses]}
+    return {"summary": summary, "plots": plots}
+
+
+def render(out: Path, case: Case, controller: Controller, result: dict) -> None:
+    """Write ``summary.json``, the figures and the report of a :func:`compute` result."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    s = result["summary"]
+    (out / "summary.json").write_text(json.dumps(s, indent=2, allow_nan=False) + "\n")
+    write_report(out, f"Closed-loop analysis, case {s['case']}",
+                 sections(case, controller, s), figures(out, result))
+
+
+def _limits_view(s):
+    """The μ-method limits of a summary as the objects the root-locus plot marks."""
+    def one(q):
+        return None if q is None else SimpleNamespace(q=q)
+
+    return SimpleNamespace(upper=one(s["q_upper"]), lower=one(s["q_lower"]))
 
 
 def _simulations(case, controller, limits) -> dict:
@@ -253,12 +294,20 @@ def _fmt(x, spec=".1f"):
     return "–" if x is None else format(x, spec)
 
 
-def _write(out: Path, case, controller, s, mu, p, responses, locus, locus_q):
+def figures(out: Path, result: dict) -> list:
+    """Draw the analysis figures of a :func:`compute` result into ``out``; returns
+    (file, caption) pairs."""
     from .plots import (plot_command_responses, plot_lco_curves, plot_loop_envelope,
                         plot_loop_mach_lines, plot_root_locus)
 
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "summary.json").write_text(json.dumps(s, indent=2, allow_nan=False) + "\n")
+    s, plots = result["summary"], result["plots"]
+    locus = SimpleNamespace(modes=[SimpleNamespace(
+        label=m["label"], eigenvalues=np.asarray(m["re"]) + 1j * np.asarray(m["im"]))
+        for m in plots["locus"]["modes"]])
+    locus_q = plots["locus"]["q"]
+    responses = [SimpleNamespace(**{k: (np.asarray(v) if isinstance(v, list) else v)
+                                    for k, v in r.items()}) for r in plots["responses"]]
+    mu = _limits_view(s)
     figs = [("root_locus.png", "Closed-loop root locus over q"),
             ("command_response.png", "Command → pitch frequency responses")]
     plot_root_locus(locus, locus_q, out / figs[0][0], mu,
@@ -276,6 +325,11 @@ def _write(out: Path, case, controller, s, mu, p, responses, locus, locus_q):
         figs.append(("envelope.png", "Flutter envelope with and without controller"))
         plot_loop_envelope(s["envelope"], out / figs[-1][0],
                            title=f"Case {s['case']}: stability boundaries")
+    return figs
+
+
+def sections(case: Case, controller: Controller, s: dict) -> list:
+    """The report's Markdown lines for an analysis summary."""
     c = s["checks"]
     lines = [
         f"{case.title}. Controller `{controller.name}`, {controller.order} states. Design point "
@@ -312,7 +366,8 @@ def _write(out: Path, case, controller, s, mu, p, responses, locus, locus_q):
         "| q [Pa] | stable LCO k_eq [N m/rad] | f [Hz] | "
         + " | ".join(f"A({d}°) [deg]" for d in FREEPLAYS_DEG) + " |",
         "|---|---|---|" + "---|" * len(FREEPLAYS_DEG),
-        *_lco_rows(s["lco_describing_function"]),
-        "", "## Time simulation (exact path, discrete controller)", "",
-        *_sim_rows(s["simulation"])]
-    write_report(out, f"Closed-loop analysis, case {s['case']}", lines, figs)
+        *_lco_rows(s["lco_describing_function"])]
+    if s["simulation"] is not None:
+        lines += ["", "## Time simulation (exact path, discrete controller)", "",
+                  *_sim_rows(s["simulation"])]
+    return lines

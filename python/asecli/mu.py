@@ -665,7 +665,6 @@ def _bfgs(fun, x0, *, maxiter=300, rtol=1e-9, window=8):
 def _upper_batch(Ms, S, x0=None, *, rtol=1e-9, maxiter=300):
     """D-G upper bounds of a stack of matrices: (bounds, params, sigma, iterations)."""
     lay = _UpperLayout(S)
-    N = Ms.shape[0]
     sigma = np.linalg.norm(Ms, 2, axis=(1, 2))
     nz = sigma > 0
     Mn = np.zeros_like(Ms)
@@ -1366,7 +1365,7 @@ def mu_sweep(sys, structure, omega, *, refine: bool = True, seed: int = 0,
     _propagate(Ms, S, lay, lower, deltas)
     evals = om.size
     k = int(np.argmax(upper))
-    w_up, b_up, x_up, s_up = om[k], upper[k], X[k], sigma[k]
+    w_up, b_up, x_up = om[k], upper[k], X[k]
     if refine and om.size >= 2 and upper[k] > 0:
         lo_w, hi_w = om[max(k - 1, 0)], om[min(k + 1, om.size - 1)]
         for _ in range(4):
@@ -1377,7 +1376,7 @@ def mu_sweep(sys, structure, omega, *, refine: bool = True, seed: int = 0,
             evals += ws.size
             j = int(np.argmax(bz))
             if bz[j] > b_up:
-                w_up, b_up, x_up, s_up = ws[j], bz[j], Xz[j], sz[j]
+                w_up, b_up, x_up = ws[j], bz[j], Xz[j]
             lo_w, hi_w = ws[max(j - 1, 0)], ws[min(j + 1, ws.size - 1)]
     # the peak's upper bound to full accuracy
     up = mu_upper(f(w_up)[0], S, init=Scalings(None, None, None, x_up))

@@ -6,7 +6,8 @@ import numpy as np
 __all__ = ["plot_sweep", "plot_envelope", "plot_mach_envelope", "plot_keq_scan",
            "plot_lco_curves", "plot_indicial", "plot_root_locus", "plot_command_responses",
            "plot_loop_envelope", "plot_q_study", "plot_loop_mach_lines", "plot_simulation",
-           "plot_lco_sweep"]
+           "plot_lco_sweep", "plot_step_runs", "plot_envelope_overlay",
+           "plot_mach_line_overlay"]
 
 _AXIS = {"q": "dynamic pressure q [Pa]", "speed": "airspeed U [m/s]"}
 
@@ -355,3 +356,75 @@ def plot_lco_sweep(sweep, path, title=None):
     ax.legend(fontsize=7)
     _save(plt, fig, path)
 
+
+
+def plot_step_runs(runs, path, title=None):
+    """Fin pitch α(t) of closed-loop runs (records with ``history`` t/alpha/command in
+    SI), one panel per dynamic pressure, the command dotted."""
+    plt = _pyplot()
+    qs = sorted({r["q"] for r in runs})
+    fig, axes = plt.subplots(1, len(qs), figsize=(6 * len(qs), 4.4), squeeze=False)
+    for ax, q in zip(axes[0], qs):
+        cmd_drawn = False
+        for r in (r for r in runs if r["q"] == q):
+            h = r["history"]
+            label = f"{r['sensor']} sensor, δ = {r['freeplay_deg']:g}°"
+            ax.plot(h["t"], np.degrees(h["alpha"]), lw=0.9, label=label)
+            if not cmd_drawn:
+                ax.plot(h["t"], np.degrees(h["command"]), "k:", lw=0.8, label="command")
+                cmd_drawn = True
+        ax.set(xlabel="time [s]", ylabel="fin pitch α [deg]", title=f"q = {q:.0f} Pa")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7)
+    _save(plt, fig, path, suptitle=title)
+
+
+def plot_envelope_overlay(open_loop, loops, path, title=None):
+    """Incompressible regime: the open-loop flutter envelope and, per controller, the
+    closed loop's first loss of stability with increasing airspeed at each altitude.
+    ``loops``: [(label, closed_loop_envelope rows)]."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(8, 5.5))
+    ax.plot([p["speed"] for p in open_loop], [p["altitude"] / 1000 for p in open_loop], "k-o",
+            ms=3, lw=1.5, label="open loop: flutter")
+    for label, rows in loops:
+        pts = []
+        for row in rows:
+            first = next((b for b in row["boundaries"] if b["becomes"] == "unstable"), None)
+            if first is not None and not row["unstable_at_start"]:
+                pts.append((first["speed"], row["altitude"] / 1000))
+        if pts:
+            ax.plot(*zip(*pts), "-s", ms=3, lw=1, label=label)
+    ax.set(xlabel=_AXIS["speed"], ylabel="altitude [km]",
+           title=title or "first instability with increasing airspeed")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7)
+    _save(plt, fig, path)
+
+
+def plot_mach_line_overlay(loops, path, title=None):
+    """Compressible regimes: per Mach line, the open-loop match point and each
+    controller's highest altitude where the closed loop becomes unstable descending.
+    ``loops``: [(label, closed_loop_mach_lines rows)]."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(8, 5.5))
+    drawn = set()
+    for label, lines in loops:
+        xs, ys = [], []
+        for ln in lines:
+            mp = ln["open_loop_match"]
+            if mp["altitude"] is not None and ln["mach"] not in drawn:
+                ax.plot([ln["mach"]], [mp["altitude"] / 1000], "ko", ms=5,
+                        label="open-loop match point" if not drawn else None)
+                drawn.add(ln["mach"])
+            first = next((b for b in ln["boundaries"] if b["becomes"] == "unstable"), None)
+            if first is not None:
+                xs.append(ln["mach"])
+                ys.append(first["altitude"] / 1000)
+        if xs:
+            ax.plot(xs, ys, "-s", ms=4, mfc="none", label=f"{label}: closed loop")
+    ax.set(xlabel="Mach number [-]", ylabel="instability altitude [km]",
+           title=title or "closed-loop instability altitude per Mach (descending)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7)
+    _save(plt, fig, path)

@@ -68,15 +68,23 @@ def _window(t, y, fraction):
 def harmonics(t, y, frequency_hz, *, fraction=0.25, count=N_HARMONICS):
     """Least-squares Fourier fit of ``y`` over the last ``fraction`` of the record at the
     multiples of ``frequency_hz``: (mean, [amplitude of harmonic 1..count]). The window is
-    cut to a whole number of periods (at least one) so that the harmonics are orthogonal."""
+    cut to a whole number of periods so that the harmonics are orthogonal; harmonics at
+    or above the record's Nyquist frequency are left out, and a window shorter than one
+    period gives no harmonics."""
     tw, yw = _window(t, y, fraction)
+    mean = float(np.mean(yw)) if len(yw) else 0.0
     if not (frequency_hz > 0) or len(tw) < 8:
-        return float(np.mean(yw)) if len(yw) else 0.0, []
+        return mean, []
     period = 1.0 / frequency_hz
     periods = math.floor((tw[-1] - tw[0]) / period)
-    if periods >= 1:
-        keep = tw >= tw[-1] - periods * period
-        tw, yw = tw[keep], yw[keep]
+    # Under one period the harmonics are not separable; at or above the Nyquist
+    # frequency of the record a harmonic aliases onto a lower one.
+    nyquist = 0.5 * (len(tw) - 1) / (tw[-1] - tw[0])
+    count = min(count, math.ceil(nyquist / frequency_hz) - 1)
+    if periods < 1 or count < 1:
+        return mean, []
+    keep = tw >= tw[-1] - periods * period
+    tw, yw = tw[keep], yw[keep]
     w = 2 * math.pi * frequency_hz * (tw - tw[0])
     cols = [np.ones_like(tw)]
     for k in range(1, count + 1):
@@ -125,6 +133,7 @@ class SignalLco:
     settled: bool
     decayed: bool
     growing: bool
+    irregular: bool                # sustained but not periodic (crossings ≠ FFT peak)
     amplitude_first_half: float
     amplitude_second_half: float
     harmonics: list
@@ -145,9 +154,14 @@ def _signal_lco(t, y, scale, floor, fraction, rel_tol=0.05) -> SignalLco:
     if amps and amps[0] > 0:
         dist = (abs(mean) + sum(amps[1:])) / amps[0]
     growing = (not m.decayed and m.amplitude_second_half > (1 + rel_tol) * m.amplitude_first_half)
+    # A periodic oscillation, growing or not, crosses its mid-range once per period; a
+    # noise-driven or chattering one crosses at random, so the crossing rate departs
+    # from the spectral peak.
+    irregular = not (m.settled or m.decayed) and freq != m.frequency_hz
     return SignalLco(m.amplitude * scale, m.mean * scale, freq, m.frequency_hz, f_fft,
                      bool(m.settled),
-                     bool(m.decayed), bool(growing), m.amplitude_first_half * scale,
+                     bool(m.decayed), bool(growing), bool(irregular),
+                     m.amplitude_first_half * scale,
                      m.amplitude_second_half * scale, [a * scale for a in amps], dist)
 
 
@@ -156,7 +170,8 @@ class LcoReport:
     """LCO from simulation (spec 04 §4.4): ``amplitude_deg`` is the freeplay-spring
     deflection α − θ (the fin pitch in the AE run, θ = 0), ``pitch_amplitude_deg`` the fin
     pitch, both half peak-to-peak over the last ``fraction`` of the run; ``status`` one of
-    "lco" (settled), "decayed", "growing", "not settled"; per-signal details (with the
+    "lco" (settled), "decayed", "irregular" (sustained but not periodic: noise or
+    chatter), "growing", "not settled"; per-signal details (with the
     harmonic content) under ``signals`` {gap, alpha, h}."""
 
     settled: bool
@@ -184,7 +199,7 @@ def _lco_report(hist, delta, fraction) -> Optional[LcoReport]:
            "h": _signal_lco(t, hist["h"], 1.0, 1e-9, fraction)}
     g = sig["gap"]
     status = ("lco" if g.settled else "decayed" if g.decayed else
-              "growing" if g.growing else "not settled")
+              "irregular" if g.irregular else "growing" if g.growing else "not settled")
     return LcoReport(g.settled, status, g.amplitude, sig["alpha"].amplitude, sig["h"].amplitude,
                      g.frequency_hz, fraction, sig)
 
@@ -370,7 +385,7 @@ def _run(engine, build, name, loop, freeplay_deg, settings, *, fraction, sensiti
         step_rep = _step_report(raw, step[0], step[1], omega_n_hz)
     sens = None
     check = sensitivity is True or (sensitivity == "auto" and lco is not None
-                                    and lco.status == "not settled")
+                                    and lco.status in ("not settled", "irregular"))
     if check and raw.completed and lco is not None:
         sens = _sensitivity(engine, build, hist, lco)
     t_reached = float(hist["t"][-1]) if len(hist["t"]) else 0.0
@@ -596,6 +611,12 @@ class LcoSweep:
         return {"model": self.model, "loop": self.loop, "speed": self.speed,
                 "t_end": self.t_end, "integrator": self.integrator,
                 "points": [p.to_dict() for p in self.points]}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "LcoSweep":
+        """Inverse of :meth:`to_dict` (non-finite numbers come back as None)."""
+        return cls(d["model"], d["loop"], d["speed"], d["t_end"], d["integrator"],
+                   [LcoSweepPoint(**p) for p in d["points"]])
 
     def curve(self, freeplay_deg):
         return [p for p in self.points if p.freeplay_deg == freeplay_deg]

@@ -288,3 +288,20 @@ def test_cli_lco_sweep(cli, model1_path, tmp_path):
     assert [p["q"] for p in d["points"]] == [450.0, 550.0]
     assert all(p["agrees"] for p in d["points"])
     assert png.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_lco_classifier_separates_chatter_from_growth():
+    """A periodic oscillation (steady or growing) crosses its mid-range once per period;
+    noise-driven chatter does not, and is classed irregular rather than growing."""
+    from asecli.simulate import _signal_lco
+
+    t = np.arange(0.0, 8.0, 1 / 2500)
+    steady = _signal_lco(t, 0.01 * np.sin(2 * np.pi * 5 * t), 1.0, 1e-9, 0.25)
+    growing = _signal_lco(t, 0.01 * np.exp(0.5 * t) * np.sin(2 * np.pi * 5 * t), 1.0, 1e-9,
+                          0.25)
+    rng = np.random.default_rng(3)
+    noise = 0.01 * np.convolve(rng.standard_normal(t.size), np.ones(25) / 25, "same")
+    chatter = _signal_lco(t, noise * (1 + 0.3 * (t > 7.0)), 1.0, 1e-9, 0.25)
+    assert steady.settled and not steady.irregular
+    assert growing.growing and not growing.irregular and not growing.settled
+    assert chatter.irregular and not chatter.settled
