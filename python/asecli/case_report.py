@@ -42,8 +42,12 @@ def write_case_report(out: Path, case, summary: dict, analysis: dict, sim: dict,
 
         q = summary["q_study"]
         lines += ["", "## q_cont and q_dist (spec 03 §3.4 item 6)", "",
-                  "Each row is a fresh full-order design with one knob changed.", "",
-                  *study_table(q["q_cont"], "label"), "", *study_table(q["q_dist"], "q_dist", "Pa")]
+                  "Each row is a fresh full-order design with one knob changed.", ""]
+        if q["q_cont"]:
+            lines += [*study_table(q["q_cont"], "label"), ""]
+        else:
+            lines += ["q_cont: the aerodynamic points AP 1–6 are Model 1's; q_dist only.", ""]
+        lines += study_table(q["q_dist"], "q_dist", "Pa")
         plot_q_study(q, out / "q_study.png", title=f"Case {summary['case']}: limits vs q_cont "
                      "and q_dist")
         figs.append(("q_study.png", "Closed-loop limits vs q_cont and q_dist"))
@@ -110,13 +114,51 @@ def _simulation_lines(sim: dict) -> list:
                   *(f"| {p['q']:.0f} | {p['freeplay_deg']:g} | {p['status']} | "
                     f"{fmt(p['amplitude_deg'], '.4f')} | {fmt(p['frequency_hz'], '.3f')} | "
                     f"{', '.join(f'{a:.4f}' for a in p['df_stable_deg']) or 'none'} | "
-                    f"{fmt(p['tolerance_deg'], '.4f')} | {fmt(p['agrees'])} |"
+                    f"{fmt(p['tolerance_deg'], '.4f')} | {_agreement(p)} |"
                     for p in sw["points"])]
+    if sim.get("flight_points"):
+        lines += _flight_lines(sim["flight_points"])
     if sim["near_limit"]:
         lines += ["", "### At and above the upper instability pressure", "",
                   "| q / q_upper | " + _STEP_HEAD[0][2:], "|---" + _STEP_HEAD[1],
                   *(f"| {r['factor']:g} " + _step_row(r) for r in sim["near_limit"])]
     return lines
+
+
+def _flight_lines(fp: dict) -> list:
+    """Tables of the compressible cases' runs at other flight points (spec 05)."""
+    def where(r):
+        return (f"| {r['mach']:g} | {r['altitude'] / 1000:g} | {r['q']:.0f} | {r['speed']:.1f} | "
+                f"{r['linear_stable']} |")
+
+    lines = ["", "### Other flight points (spec 05; plant rebuilt at each Mach and altitude)", "",
+             "1° steps with the quantised sensor:", "",
+             "| M | h [km] | q [Pa] | U [m/s] | linear loop stable | t_r5% [s] | t_s [s] | "
+             "M_p [%] | e_ss [deg] | oscillation |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in fp["steps"]:
+        st, lc = r["step"] or {}, r["lco"] or {}
+        lines.append(where(r) + f" {fmt(st.get('rise_time_s'), '.4f')} | "
+                     f"{fmt(st.get('settling_time_s'), '.3f')} | {fmt(st.get('overshoot_pct'), '.2f')} | "
+                     f"{fmt(st.get('ess_mean_deg'), '.4f')} | {lc.get('status', '–')} |"
+                     + ("" if r["completed"] else " PARTIAL"))
+    lines += ["", "LCO with freeplay 0.2° (moment pulse, ideal sensor) beside the DF:", "",
+              "| M | h [km] | q [Pa] | U [m/s] | linear loop stable | simulation | A sim [deg] | "
+              "f [Hz] | DF stable [deg] | agrees |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in fp["lco"]:
+        lines.append(where(r) + f" {r['status']} | {fmt(r['amplitude_deg'], '.4f')} | "
+                     f"{fmt(r['frequency_hz'], '.3f')} | "
+                     f"{', '.join(f'{a:.4f}' for a in r['df_stable_deg']) or 'none'} | "
+                     f"{_agreement(r)} |")
+    return lines
+
+
+def _agreement(p) -> str:
+    """A sweep point's DF agreement: True/False, or that the DF has no branch at the
+    simulated oscillation's frequency."""
+    if p.get("predicted") is False:
+        hz = ", ".join(f"{f:.2f}" for f in p["df_stable_hz"])
+        return f"not predicted by the DF (its stable branches: {hz} Hz)"
+    return fmt(p["agrees"])
 
 
 def _simulation_figures(out: Path, summary: dict, sim: dict) -> list:

@@ -8,21 +8,21 @@ inputs, so a report is redrawn without recomputation; independent stages run in
 worker processes (in parallel when ``jobs`` > 1). Results do not depend on ``jobs``:
 every stage is a deterministic function of its inputs (seeded sensor noise), and it is
 computed in a fresh process whose numeric libraries are held to one thread
-(:func:`pin_threads`), whatever the calling process has loaded.
+(:func:`worker_pool`), whatever the calling process has loaded.
 """
 from __future__ import annotations
 
 import dataclasses
 import os
 import time
-from concurrent.futures import ProcessPoolExecutor
+import contextlib
 from pathlib import Path
 from typing import Callable, Optional
 
 from .cache import StageCache, file_digest
 from .errors import InvalidInput
 
-__all__ = ["Grid", "FULL", "QUICK", "run_case", "case_inputs", "pin_threads", "case_path"]
+__all__ = ["Grid", "FULL", "QUICK", "run_case", "case_inputs", "worker_pool", "case_path"]
 
 # Environment variables of the BLAS/LAPACK thread pools. A threaded BLAS may sum in a
 # different order from run to run, and bisections and scans can amplify last-bit
@@ -30,11 +30,30 @@ __all__ = ["Grid", "FULL", "QUICK", "run_case", "case_inputs", "pin_threads", "c
 _THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
 
-def pin_threads() -> None:
-    """Hold the numeric libraries of processes started from here on to one thread
-    (this process's own pools are fixed when numpy is first imported)."""
-    for v in _THREAD_VARS:
-        os.environ[v] = "1"
+@contextlib.contextmanager
+def worker_pool(jobs: int):
+    """A pool of ``jobs`` spawned worker processes whose BLAS/OpenMP pools hold one
+    thread. The variables are set only while the pool starts its workers (all at once),
+    so the caller's environment is left as it was."""
+    import multiprocessing
+
+    saved = {v: os.environ.get(v) for v in _THREAD_VARS}
+    os.environ.update({v: "1" for v in _THREAD_VARS})
+    try:
+        # Fresh interpreters: forking a process whose BLAS and engine may hold threads or
+        # locks can deadlock the child.
+        pool = multiprocessing.get_context("spawn").Pool(jobs)
+    finally:
+        for v, x in saved.items():
+            if x is None:
+                os.environ.pop(v, None)
+            else:
+                os.environ[v] = x
+    try:
+        yield pool
+    finally:
+        pool.terminate()
+        pool.join()
 
 
 @dataclasses.dataclass(frozen=True)
@@ -54,6 +73,7 @@ class Grid:
     sweep_t_end: float            # [s] each LCO sweep run
     sweep_freeplays_deg: tuple
     step_freeplays_deg: tuple     # freeplay of the quantised-sensor step runs
+    flight_points: Optional[int]  # compressible flight points per list (None: all)
     near_limit_factors: tuple     # runs at these multiples of the upper instability q
     near_limit_t_end: float
     q_study: bool
@@ -63,13 +83,20 @@ class Grid:
 
 
 FULL = Grid("full", 12, 241, 5000.0, 1000.0, True, 3.0, 4, 30.0, (0.05, 0.1, 0.2, 0.4),
-            (0.0, 0.05, 0.2), (1.0, 1.05, 1.25), 5.0, True)
-QUICK = Grid("quick", 5, 81, 10000.0, 2500.0, False, 2.0, 2, 10.0, (0.2,), (0.0, 0.2),
+            (0.0, 0.05, 0.2), None, (1.0, 1.05, 1.25), 5.0, True)
+QUICK = Grid("quick", 5, 81, 10000.0, 2500.0, False, 2.0, 2, 10.0, (0.2,), (0.0, 0.2), 2,
              (1.05,), 3.0, False)
 
 # Spec 05: the Mach lines of the compressible cases' analyses.
 MACHS_SUBSONIC = (0.5, 0.6, 0.7)
 MACHS_SUPERSONIC = (0.3, 0.5, 0.6, 0.7, 1.2, 1.5, 2.0)
+# Spec 05: flight points (Mach, altitude [m]) of the compressible cases' runs: Model 2's
+# step runs, Model 3's steps across 0-20 km at the design Mach, and Model 3's LCO points
+# (freeplay 0.2°) at 10 km over the Mach list and at the design Mach over 0-20 km.
+SUBSONIC_STEP_POINTS = ((0.5, 0.0), (0.5, 20000.0), (0.6, 0.0), (0.7, 5000.0), (0.7, 10000.0))
+SUPERSONIC_ALTITUDES = (0.0, 5000.0, 10000.0, 15000.0, 20000.0)
+SUPERSONIC_LCO_ALTITUDE = 10000.0
+FLIGHT_LCO_FREEPLAY_DEG = 0.2
 # Incompressible step runs (spec 04 §4.5) and the envelope altitudes [m].
 STEP_Q = (0.0, 4000.0)
 ENVELOPE_ALTITUDES = (-30000.0, 20000.0)
@@ -137,8 +164,16 @@ def _analysis_stage(path: str, controller: str, grid: Grid) -> dict:
 
 
 def _q_study_stage(path: str) -> dict:
+    """Model 1: q_cont over the aerodynamic points AP 1-6 and q_dist; compressible
+    q-method cases: q_dist only (the aerodynamic points are Model 1's), searched over the
+    analyses' default range."""
+    from .cases import load_case
+    from .loop_report import default_q_range
     from .q_study import run_q_study
 
+    case = load_case(path)
+    if case.model.compressible:
+        return run_q_study(path, points=(), q_range=default_q_range(case, None))
     return run_q_study(path)
 
 
@@ -190,8 +225,58 @@ def _simulation_stage(path: str, controller: str, grid: Grid, limits: dict) -> d
                                   noise_lsb=1.0 if sensor == "quantised" else 0.0,
                                   sensitivity=False, bandwidth=False)
                 near.append({**_run_record(r, hi * f, sensor, 0.0), "factor": f})
+    flight = _flight_point_runs(path, case, K, grid) if case.model.compressible else None
     return {"integrator": "exact", "steps": runs, "skipped_step_q": skipped,
-            "lco_sweep": sweep, "near_limit": near}
+            "lco_sweep": sweep, "near_limit": near, "flight_points": flight}
+
+
+def flight_points(case, grid: Grid) -> tuple:
+    """(step points, LCO points) as (Mach, altitude) lists for a compressible case."""
+    M0 = case.design.mach
+    if M0 < 1.0:
+        steps = list(SUBSONIC_STEP_POINTS)
+        lcos = list(steps)
+    else:
+        steps = [(M0, h) for h in SUPERSONIC_ALTITUDES]
+        lcos = ([(M, SUPERSONIC_LCO_ALTITUDE) for M in MACHS_SUPERSONIC]
+                + [(M0, h) for h in SUPERSONIC_ALTITUDES if h != SUPERSONIC_LCO_ALTITUDE])
+    n = grid.flight_points
+    return (steps, lcos) if n is None else (steps[:n], lcos[:n])
+
+
+def _flight_point_runs(path, case, K, grid: Grid) -> dict:
+    """The compressible cases' runs away from the design point: the controller on the
+    plant rebuilt at each (Mach, altitude) (aerodynamics reselected for the Mach): a 1°
+    step with the quantised sensor, and an LCO run with freeplay beside the DF."""
+    from .analysis import controller_loop
+    from .cases import load_case
+    from .simulate import lco_sweep, simulate_case
+
+    import numpy as np
+
+    def at(M, h):
+        return load_case(path, {"design.altitude_m": float(h), "design.mach": float(M)})
+
+    def point(c, M, h):
+        A = controller_loop(c.model, K, c.design.speed, c.design.q).closed_a(0.0)
+        return {"mach": float(M), "altitude": float(h), "speed": c.design.speed,
+                "q": c.design.q, "linear_stable": bool(np.max(np.linalg.eigvals(A).real) < 0)}
+
+    step_pts, lco_pts = flight_points(case, grid)
+    steps = []
+    for M, h in step_pts:
+        c = at(M, h)
+        r = simulate_case(c, K, None, t_end=grid.step_t_end, command="step", command_deg=1.0,
+                          integrator="exact", sensitivity=False)
+        steps.append({**point(c, M, h), **_run_record(r, c.design.q, "quantised", 0.0)})
+    lcos = []
+    for M, h in lco_pts:
+        c = at(M, h)
+        sw = lco_sweep(case=c, controller=K, q_values=[c.design.q],
+                       freeplay_deg=(FLIGHT_LCO_FREEPLAY_DEG,), t_end=grid.sweep_t_end,
+                       integrator="exact")
+        lcos.append({**point(c, M, h), **sw.points[0].to_dict()})
+    return {"steps": steps, "lco": lcos}
 
 
 def _run_record(r, q, sensor, freeplay) -> dict:
@@ -212,7 +297,7 @@ def _run_record(r, q, sensor, freeplay) -> dict:
 class _Runner:
     """Runs a stage from the cache or by computing it (in a worker pool if given)."""
 
-    def __init__(self, cache: StageCache, pool: Optional[ProcessPoolExecutor], say):
+    def __init__(self, cache: StageCache, pool, say):
         self.cache, self.pool, self.say = cache, pool, say
         self.log = {}
 
@@ -225,16 +310,20 @@ class _Runner:
             return _Done(hit), key
         self.say(f"{stage}: computing")
         t0 = time.perf_counter()
-        fut = self.pool.submit(fn, *args) if self.pool else _Done(fn(*args))
+        fut = self.pool.apply_async(fn, args) if self.pool else _Done(fn(*args))
         return _Pending(self, stage, key, fut, t0), key
 
 
 class _Done:
+    """A value with the interface of a pending result."""
+
     def __init__(self, value):
         self.value = value
 
     def result(self):
         return self.value
+
+    get = result
 
 
 class _Pending:
@@ -242,7 +331,7 @@ class _Pending:
         self.runner, self.stage, self.key, self.fut, self.t0 = runner, stage, key, fut, t0
 
     def result(self):
-        value = self.fut.result()
+        value = self.fut.get()
         result, files = value if isinstance(value, tuple) else (value, ())
         dt = time.perf_counter() - self.t0
         self.runner.cache.store(self.stage, self.key, result, files)
@@ -252,9 +341,30 @@ class _Pending:
 
 
 def has_q_study(case) -> bool:
-    """The q_cont/q_dist study applies to Model 1's q-method cases; each of its points is
-    a fresh synthesis, so the D-K (μ) case is left out (ten D-K runs)."""
-    return case.method == "q" and not case.model.compressible and case.synthesis != "mu"
+    """The q_cont/q_dist study applies to the q-method cases; each of its points is a
+    fresh synthesis, so the D-K (μ) case is left out (ten D-K runs)."""
+    return case.method == "q" and case.synthesis != "mu"
+
+
+def _stages(runner: _Runner, path: Path, c, inputs: dict, grid: Grid, timeout: float):
+    """design → (analysis ∥ q_study) → simulations; returns their results and the
+    reduced controller's file."""
+    cache = runner.cache
+    design_job, dkey = runner.start("design", {"files": inputs, "timeout": timeout},
+                                    _design_stage, str(path), timeout)
+    design = design_job.result()
+    controller = str(cache.path("design", dkey, "K.reduced.json"))
+    shared = {"design": dkey, "grid": grid.to_dict()}
+    analysis_job = runner.start("analysis", shared, _analysis_stage, str(path), controller,
+                                grid)[0]
+    q_job = (runner.start("q_study", {"files": inputs}, _q_study_stage, str(path))[0]
+             if grid.q_study and has_q_study(c) else None)
+    analysis = analysis_job.result()
+    s = analysis["summary"]
+    limits = {"q_upper": s["q_upper"], "q_lower": s["q_lower"], "q_range": s["q_range"]}
+    sim = runner.start("simulations", {**shared, "limits": limits}, _simulation_stage,
+                       str(path), controller, grid, limits)[0].result()
+    return design, analysis, sim, q_job.result() if q_job else None, controller
 
 
 def run_case(case, out: Optional[Path] = None, *, grid: Grid = FULL,
@@ -267,9 +377,8 @@ def run_case(case, out: Optional[Path] = None, *, grid: Grid = FULL,
     cache directory; ``reference`` is a loaded reference file
     (:func:`asecli.reference.load_reference`) whose entries for this case are compared.
     The stages are computed in ``jobs`` fresh worker processes held to one BLAS thread
-    (:func:`pin_threads`; this sets the variables in this process's environment too);
-    ``isolate`` False computes them here instead (for a caller that is such a worker).
-    """
+    (:func:`worker_pool`); ``isolate`` False computes them here instead (for a caller
+    that is such a worker)."""
     from .cases import load_case
 
     say = progress or (lambda msg: None)
@@ -281,31 +390,11 @@ def run_case(case, out: Optional[Path] = None, *, grid: Grid = FULL,
     cache = cache or StageCache()
     inputs = case_inputs(c)
     t0 = time.perf_counter()
-    pool = None
-    if isolate:
-        pin_threads()
-        pool = ProcessPoolExecutor(max_workers=jobs, mp_context=_spawn())
-    try:
+    with worker_pool(jobs) if isolate else contextlib.nullcontext() as pool:
         runner = _Runner(cache, pool, lambda m: say(f"case {label}: {m}"))
-        design_job, dkey = runner.start("design", {"files": inputs, "timeout": timeout},
-                                        _design_stage, str(path), timeout)
-        design = design_job.result()
-        controller = str(cache.path("design", dkey, "K.reduced.json"))
-        shared = {"design": dkey, "grid": grid.to_dict()}
-        jobs_ = {"analysis": runner.start("analysis", shared, _analysis_stage, str(path),
-                                          controller, grid)[0]}
-        if grid.q_study and has_q_study(c):
-            jobs_["q_study"] = runner.start("q_study", {"files": inputs}, _q_study_stage,
-                                            str(path))[0]
-        analysis = jobs_["analysis"].result()
-        s = analysis["summary"]
-        limits = {"q_upper": s["q_upper"], "q_lower": s["q_lower"], "q_range": s["q_range"]}
-        sim = runner.start("simulations", {**shared, "limits": limits}, _simulation_stage,
-                           str(path), controller, grid, limits)[0].result()
-        q_study = jobs_["q_study"].result() if "q_study" in jobs_ else None
-    finally:
-        if pool:
-            pool.shutdown(cancel_futures=True)
+        design, analysis, sim, q_study, controller = _stages(runner, path, c, inputs, grid,
+                                                             timeout)
+    s = analysis["summary"]
     summary = {"case": label, "title": c.title, "grid": grid.name,
                "settings": c.to_dict(), "design": design, "analysis": s,
                "simulations": _without_histories(sim), "q_study": q_study,
@@ -326,12 +415,8 @@ def _without_histories(sim: dict) -> dict:
     def strip(runs):
         return [{k: v for k, v in r.items() if k != "history"} for r in runs]
 
-    return {**sim, "steps": strip(sim["steps"]), "near_limit": strip(sim["near_limit"])}
-
-
-def _spawn():
-    import multiprocessing
-
-    # Fresh interpreters: forking a process whose BLAS and engine may hold threads or
-    # locks can deadlock the child.
-    return multiprocessing.get_context("spawn")
+    out = {**sim, "steps": strip(sim["steps"]), "near_limit": strip(sim["near_limit"])}
+    if sim["flight_points"]:
+        out["flight_points"] = {**sim["flight_points"],
+                                "steps": strip(sim["flight_points"]["steps"])}
+    return out

@@ -752,7 +752,8 @@ def cmd_simulate(a):
             lines.append(f"  q = {p.q:8.2f} Pa  δ = {p.freeplay_deg:g}°  sim {p.status:11s} "
                          f"{p.amplitude_deg:9.4f}°  DF stable {df}"
                          + (f"  (|Δ| {abs(p.amplitude_deg - p.df_match_deg):.4f}° <= bound "
-                            f"{p.tolerance_deg:.4f}°: {p.agrees})" if p.agrees is not None else ""))
+                            f"{p.tolerance_deg:.4f}°: {p.agrees})" if p.agrees is not None else "")
+                         + ("  (no DF branch at this frequency)" if p.predicted is False else ""))
         _emit(r.to_dict(), a.json, "\n".join(lines))
         return
     if len(fps) != 1:

@@ -20,11 +20,11 @@ from .cases import Case
 from .controller import Controller, make_controller, synthesis_provenance
 from .errors import InvalidInput
 from .plant import GeneralisedPlant
-from .reduction import ReductionStudy, reduce, reduction_study
+from .reduction import ReductionStudy, diagonally_balanced, reduce, reduction_study
 from .synthesis import (HinfResult, NormTable, closed_loop, h2_norm,
-                        h2_synthesis, hinf_synthesis, io_norm_table)
+                        h2_synthesis, hinf_norm, hinf_synthesis, io_norm_table)
 
-__all__ = ["Design", "design_controller", "balanced", "loop_measures", "d11", "reduced_path", "INPUT_UNITS", "OUTPUT_UNITS"]
+__all__ = ["Design", "design_controller", "loop_measures", "d11", "reduced_path", "INPUT_UNITS", "OUTPUT_UNITS"]
 
 # Units of the controller's signals (the generalised plant's y and u).
 INPUT_UNITS = {"theta_cmd": "rad", "alpha_meas": "rad"}
@@ -123,29 +123,12 @@ def d11(P: GeneralisedPlant) -> np.ndarray:
 def loop_measures(P: GeneralisedPlant, K, kind):
     """(stable, design measure, H∞ norm) of the weighted loop with ``K``; the H2
     measure is that of the strictly proper part."""
-    import control as ct
-
     cl = closed_loop(P.P, K, P.n_meas, P.n_ctrl)
     stable = bool(np.max(np.linalg.eigvals(cl.A).real, initial=-np.inf) < 0)
     if not stable:
         return False, math.inf, math.inf
-    hinf = float(ct.norm(cl, "inf", print_warning=False))
+    hinf = hinf_norm(cl)
     return True, (hinf if kind == "hinf" else h2_norm(cl, feedthrough=d11(P))), hinf
-
-
-def balanced(K):
-    """``K`` in diagonally balanced state coordinates (same transfer function). SLICOT's
-    controllers can have entries spanning 1e-3…1e13, which makes the Tustin solve
-    with I − A T/2 numerically singular (condition 1e17 for case 11's)."""
-    import control as ct
-    from scipy.linalg import matrix_balance
-
-    if not K.nstates:
-        return K
-    A, (scale, _) = matrix_balance(np.asarray(K.A, dtype=float), permute=False, separate=True)
-    return ct.ss(A, np.asarray(K.B) / scale[:, None], np.asarray(K.C) * scale[None, :], K.D,
-                 inputs=list(K.input_labels), outputs=list(K.output_labels),
-                 states=list(K.state_labels), name=K.name)
 
 
 def design_controller(case: Case, *, timeout: float = 300.0, progress=None) -> Design:
@@ -182,7 +165,7 @@ def design_controller(case: Case, *, timeout: float = 300.0, progress=None) -> D
         say(f"H2: |T|2 = {result.h2_norm:.6g} ({result.time_s:.2f} s)"
             + (f", strictly proper part (σ̄(D11) = {result.d11_norm:.4g} set aside)"
                if result.d11_norm else ""))
-    K = balanced(result.controller)
+    K = diagonally_balanced(result.controller)
     norms = io_norm_table(result.closed_loop)
     if not (1 <= case.reduced_order <= K.nstates):
         raise InvalidInput(f"{case.path.name}: synthesis.reduced_order = {case.reduced_order}: "
@@ -192,8 +175,7 @@ def design_controller(case: Case, *, timeout: float = 300.0, progress=None) -> D
     study = reduction_study(plant.P, K, plant.n_meas, plant.n_ctrl, methods=(case.reduction,))
     Kr = study.controllers.get((case.reduction, case.reduced_order))
     if Kr is None:
-        Kr = reduce(K, case.reduced_order, case.reduction)
-    Kr = balanced(Kr)
+        Kr = diagonally_balanced(reduce(K, case.reduced_order, case.reduction))
     stable, norm, hinf = loop_measures(plant, Kr, "h2" if case.synthesis == "h2" else "hinf")
     if case.synthesis == "mu":
         from .dk import check_reduced

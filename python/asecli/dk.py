@@ -862,14 +862,13 @@ def reduce_and_check(plant, K, order, method, structs, *, points=150, f_lo=0.01,
                      ab13md_points=5, names=("synthesis", "true")) -> ReducedCheck:
     """Reduce ``K`` (balanced realisation first, as :mod:`asecli.design` does) and
     re-check the loop's stability and μ (:func:`check_reduced`)."""
-    from .design import balanced
-    from .reduction import reduce
+    from .reduction import diagonally_balanced, reduce
 
-    Kb = balanced(K)
+    Kb = diagonally_balanced(K)
     if isinstance(order, bool) or not (isinstance(order, (int, np.integer))
                                        and 1 <= order <= Kb.nstates):
         raise InvalidInput(f"reduced order {order!r}: the controller has {Kb.nstates} states")
-    Kr = balanced(reduce(Kb, int(order), method))
+    Kr = diagonally_balanced(reduce(Kb, int(order), method))
     return check_reduced(plant, Kr, method, structs, points=points, f_lo=f_lo, f_hi=f_hi,
                          ab13md_points=ab13md_points, names=names)
 

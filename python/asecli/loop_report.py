@@ -51,7 +51,7 @@ def loop_checks(case: Case, controller: Controller, *, dq=(-0.5, 0.5, 2.0)) -> d
     import control as ct
 
     from .design import d11
-    from .synthesis import closed_loop, sigma_max_sweep
+    from .synthesis import closed_loop, hinf_norm, sigma_max_sweep
 
     P = case.plant()
     cl = closed_loop(P.P, controller.continuous, P.n_meas, P.n_ctrl)
@@ -71,7 +71,7 @@ def loop_checks(case: Case, controller: Controller, *, dq=(-0.5, 0.5, 2.0)) -> d
         else:
             recomputed = sigma_max_sweep(cl)[0]
             by = "σ̄ frequency sweep"
-        hinf = float(ct.norm(cl, "inf", print_warning=False))
+        hinf = hinf_norm(cl)
     U, q0 = case.design.speed, case.design.q
     base = an.controller_loop(case.model, controller, U, q0)
     closure = 0.0

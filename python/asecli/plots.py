@@ -243,9 +243,11 @@ def plot_loop_envelope(env, path, title=None):
 def plot_q_study(summary, path, title=None):
     """Upper and lower closed-loop limits against q_cont and against q_dist."""
     plt = _pyplot()
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.6))
-    for ax, key, xlabel in ((axes[0], "q_cont", "design point q_cont [Pa]"),
-                            (axes[1], "q_dist", "robustness range q_dist [Pa]")):
+    panels = [(key, xlabel) for key, xlabel in (("q_cont", "design point q_cont [Pa]"),
+                                                ("q_dist", "robustness range q_dist [Pa]"))
+              if summary[key]]
+    fig, axes = plt.subplots(1, len(panels), figsize=(6 * len(panels), 4.6), squeeze=False)
+    for ax, (key, xlabel) in zip(axes[0], panels):
         rows = [r for r in summary[key] if "error" not in r]
         x = [r[key] for r in rows]
         for side, marker in (("upper", "o-"), ("lower", "s-")):

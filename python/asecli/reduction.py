@@ -23,10 +23,10 @@ import warnings
 import numpy as np
 
 from .errors import InvalidInput, NumericalError
-from .synthesis import closed_loop
+from .synthesis import closed_loop, hinf_norm
 
 __all__ = ["METHODS", "HsvTable", "ReductionRow", "ReductionStudy", "split_stable",
-           "hankel_singular_values", "reduce", "reduction_study"]
+           "hankel_singular_values", "reduce", "reduction_study", "diagonally_balanced"]
 
 METHODS = ("balanced", "hankel", "residualise")
 
@@ -251,6 +251,21 @@ def reduce(sys, order, method="balanced", *, margin=None):
                  states=[f"xK[{i}]" for i in range(k + nu)], name=sys.name, dt=sys.dt)
 
 
+def diagonally_balanced(K):
+    """``K`` in diagonally balanced state coordinates (same transfer function). SLICOT's
+    controllers can have entries spanning 1e-3…1e13, which makes the Tustin solve
+    with I − A T/2 numerically singular (condition 1e17 for case 11's)."""
+    import control as ct
+    from scipy.linalg import matrix_balance
+
+    if not K.nstates:
+        return K
+    A, (scale, _) = matrix_balance(np.asarray(K.A, dtype=float), permute=False, separate=True)
+    return ct.ss(A, np.asarray(K.B) / scale[:, None], np.asarray(K.C) * scale[None, :], K.D,
+                 inputs=list(K.input_labels), outputs=list(K.output_labels),
+                 states=list(K.state_labels), name=K.name)
+
+
 def reduction_study(P, K, nmeas, ncon, *, orders=None, methods=METHODS,
                     margin=None) -> ReductionStudy:
     """Reduce ``K`` by each method to each order (default: every order from the number
@@ -264,7 +279,7 @@ def reduction_study(P, K, nmeas, ncon, *, orders=None, methods=METHODS,
         cl = closed_loop(P, Kr, nmeas, ncon)
         if np.max(np.linalg.eigvals(cl.A).real, initial=-np.inf) >= 0:
             return False, np.inf
-        return True, float(ct.norm(cl, "inf", print_warning=False))
+        return True, hinf_norm(cl)
 
     table = hankel_singular_values(K, margin=margin)
     stable_full, full_norm = loop_norm(K)
@@ -275,7 +290,8 @@ def reduction_study(P, K, nmeas, ncon, *, orders=None, methods=METHODS,
     rows, controllers = [], {}
     for method in methods:
         for order in orders:
-            Kr = reduce(K, order, method, margin=margin)
+            # measured in the realisation that is delivered
+            Kr = diagonally_balanced(reduce(K, order, method, margin=margin))
             poles = np.linalg.eigvals(Kr.A) if Kr.nstates else np.zeros(0)
             cl_stable, norm = loop_norm(Kr)
             error = float(ct.norm(K - Kr, "inf", print_warning=False))

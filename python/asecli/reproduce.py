@@ -2,18 +2,17 @@
 across controller types and flutter-suppression methods: linear stability, linear
 performance and nonlinear (LCO) tables, and the flutter-envelope overlays of all
 controllers per regime. Cases run in ``jobs`` fresh worker processes held to one BLAS
-thread (:func:`asecli.case_study.pin_threads`); the tables are assembled in case order,
+thread (:func:`asecli.case_study.worker_pool`); the tables are assembled in case order,
 so the report does not depend on ``jobs``."""
 from __future__ import annotations
 
 import json
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Optional, Sequence
 
 from .case_report import fmt, reference_rows, stage_note
-from .case_study import FULL, Grid, _spawn, pin_threads, run_case
+from .case_study import FULL, Grid, run_case, worker_pool
 from .cache import StageCache
 from .errors import InvalidInput, NumericalError
 from .report import write_report
@@ -23,8 +22,8 @@ __all__ = ["reproduce", "ALL_CASES"]
 ALL_CASES = tuple(range(1, 14))
 
 
-def _case_job(number: int, out: Optional[str], grid: Grid, root: str, force: bool,
-              timeout: float) -> dict:
+def _case_job(task) -> dict:
+    number, out, grid, root, force, timeout = task
     sub = None if out is None else Path(out) / f"case{number:02d}"
     try:
         return run_case(number, sub, grid=grid, cache=StageCache(Path(root), force=force),
@@ -51,15 +50,11 @@ def reproduce(out: Optional[Path] = None, *, cases: Sequence[int] = ALL_CASES,
     say = say or (lambda msg: None)
     t0 = time.perf_counter()
     args = (None if out is None else str(out), grid, str(cache.root), cache.force, timeout)
-    pin_threads()
     results = {}
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=_spawn()) as pool:
-        futures = {pool.submit(_case_job, n, *args): n for n in cases}
-        for k, fut in enumerate(as_completed(futures)):
-            n = futures[fut]
-            results[n] = fut.result()
-            r = results[n]
-            say(f"case {n}: " + (r["error"] if "error" in r else "done (" + ", ".join(
+    with worker_pool(jobs) as pool:
+        for k, r in enumerate(pool.imap_unordered(_case_job, [(n, *args) for n in cases])):
+            results[r["case"]] = r
+            say(f"case {r['case']}: " + (r["error"] if "error" in r else "done (" + ", ".join(
                 f"{st} {stage_note(v)}" for st, v in r["stages"].items()) + ")"))
             if progress:
                 progress(k + 1, len(cases))
@@ -155,6 +150,7 @@ def _row(s: dict) -> dict:
         "sim_freeplay_amplitude_deg": fp and fp["lco"] and fp["lco"]["amplitude_deg"],
         "sweep_lco_points": sum(p["status"] == "lco" for p in sweep),
         "sweep_agreeing": sum(bool(p["agrees"]) for p in sweep),
+        "sweep_unpredicted": sum(p.get("predicted") is False for p in sweep),
         "near_limit_status": near and near["lco"] and near["lco"]["status"],
         "near_limit_factor": near and near["factor"],
         "compressible": "mach_lines" in a["envelope"],
@@ -208,17 +204,19 @@ def _tables(rows) -> list:
               "## Nonlinear behaviour", "",
               "DF: the closed loop's stable LCO branches at freeplay 0.2°. Step: the 1° step "
               "with the quantised sensor and the largest freeplay of the grid, at the first "
-              "step q. Sweep: simulated LCOs (all freeplays and q) and how many lie within "
-              "the DF's first-harmonic error bound. Above the limit: the ideal-sensor step "
-              "furthest above q_upper.", "",
+              "step q. Sweep: simulated LCOs (all freeplays and q), how many lie within "
+              "the DF's first-harmonic error bound, and how many oscillate at a frequency "
+              "where the DF has no stable branch (another attractor). Above the limit: the "
+              "ideal-sensor step furthest above q_upper.", "",
               "| case | DF stable LCO over the scanned q [deg] | step with freeplay: oscillation | "
-              "A(α−θ) [deg] | LCO sweep: sim LCOs / agreeing with DF | above the limit (× q_upper) |",
+              "A(α−θ) [deg] | LCO sweep: sim LCOs / agreeing with DF / not predicted by DF | "
+              "above the limit (× q_upper) |",
               "|---|---|---|---|---|---|"]
     lines += [f"| {r['case']} | {fmt(r['df_lco_min_deg'], '.3f')} … {fmt(r['df_lco_max_deg'], '.3f')}"
               + (f" ({r['df_lco_beyond_90deg']} beyond 90° omitted)" if r["df_lco_beyond_90deg"]
                  else "") + " | "
               f"{fmt(r['sim_freeplay_status'])} | {fmt(r['sim_freeplay_amplitude_deg'], '.4f')} | "
-              f"{r['sweep_lco_points']} / {r['sweep_agreeing']} | "
+              f"{r['sweep_lco_points']} / {r['sweep_agreeing']} / {r['sweep_unpredicted']} | "
               f"{fmt(r['near_limit_status'])} ({fmt(r['near_limit_factor'], 'g')}) |" for r in ok]
     failed = [r for r in rows if "error" in r]
     if failed:

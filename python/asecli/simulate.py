@@ -43,6 +43,9 @@ DECAY_FRACTION = 1e-3
 N_HARMONICS = 9
 # Crossing and FFT frequency estimates agreeing within this fraction: a clean oscillation.
 FREQUENCY_AGREEMENT = 0.05
+# A simulated closed-loop LCO is the DF branch of the same oscillation when their
+# frequencies agree within this fraction (the DF's frequency error is far smaller).
+DF_FREQUENCY_MATCH = 0.1
 
 # (engine column, CSV/JSON name, scale SI → edge unit)
 HISTORY_COLUMNS = (
@@ -592,6 +595,11 @@ class LcoSweepPoint:
     tolerance_deg: Optional[float]  # df_tolerance_deg at that point
     agrees: Optional[bool]
     completed: bool
+    # Closed loop: frequencies of the DF stable branches, and whether the simulated LCO
+    # is one of them (a branch within DF_FREQUENCY_MATCH in frequency); a loop can have
+    # several attracting oscillations, and the first-harmonic balance may miss some.
+    df_stable_hz: Optional[list] = None
+    predicted: Optional[bool] = None
 
     def to_dict(self) -> dict:
         return {k: (_nan_to_none(v) if isinstance(v, float) else v)
@@ -657,12 +665,13 @@ def lco_sweep(model=None, q_values: Sequence[float] = (),
             for entry in r["lco"]:
                 df[(q, entry["freeplay_deg"])] = (
                     [b["amplitude_deg"] for b in entry["branches"] if b["stable"]],
-                    [b["amplitude_deg"] for b in entry["branches"] if not b["stable"]])
+                    [b["amplitude_deg"] for b in entry["branches"] if not b["stable"]],
+                    [float(b["frequency_hz"]) for b in entry["branches"] if b["stable"]])
     else:
         m = _model(model)
         speed = m.flight().speed
         curves = lco_vs_q(m, qs, fps)
-        df = {(q, cu.freeplay_deg): (cu.amplitude_deg[i], cu.unstable_amplitude_deg[i])
+        df = {(q, cu.freeplay_deg): (cu.amplitude_deg[i], cu.unstable_amplitude_deg[i], None)
               for cu in curves for i, q in enumerate(cu.q)}
     points = []
     total, done = len(qs) * len(fps), 0
@@ -677,18 +686,22 @@ def lco_sweep(model=None, q_values: Sequence[float] = (),
             else:
                 r = simulate_model(m, q, d, pm, pulse_ms, t_end, integrator=integrator,
                                    sensitivity=False)
-            stable, unstable = df[(q, d)]
+            stable, unstable, freqs = df[(q, d)]
             L = r.lco
-            match = tol = agrees = None
+            match = tol = agrees = predicted = None
             if L is not None and L.status == "lco" and stable:
-                match = min(stable, key=lambda a: abs(a - L.amplitude_deg))
-                tol = df_tolerance_deg(match, d, L.signals["gap"].distortion)
-                agrees = bool(abs(L.amplitude_deg - match) <= tol)
+                same = [a for i, a in enumerate(stable) if freqs is None or abs(
+                    freqs[i] - L.frequency_hz) <= DF_FREQUENCY_MATCH * L.frequency_hz]
+                predicted = bool(same)
+                if same:
+                    match = min(same, key=lambda a: abs(a - L.amplitude_deg))
+                    tol = df_tolerance_deg(match, d, L.signals["gap"].distortion)
+                    agrees = bool(abs(L.amplitude_deg - match) <= tol)
             points.append(LcoSweepPoint(
                 q, d, L.status if L else "failed", L.amplitude_deg if L else math.nan,
                 L.pitch_amplitude_deg if L else math.nan, L.frequency_hz if L else math.nan,
                 L.signals["gap"].distortion if L else None, list(stable), list(unstable),
-                match, tol, agrees, r.completed))
+                match, tol, agrees, r.completed, freqs, predicted if freqs is not None else None))
             done += 1
             if progress:
                 progress(done, total)

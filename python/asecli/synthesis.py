@@ -428,6 +428,22 @@ def sigma_max_sweep(sys, *, points=2000):
     return (d, np.inf) if d > peak else (peak, w_peak)
 
 
+# AB13DD has been seen to miss a peak by 1e-5 (case 1's reduced loop, depending on the
+# BLAS's threading); the σ̄ sweep's own rounding error on a badly scaled realisation is
+# ~5e-8. A sweep above AB13DD by more than this fraction is a missed peak.
+MISSED_PEAK = 1e-6
+
+
+def hinf_norm(sys) -> float:
+    """H∞ norm of a stable system: SLICOT's AB13DD (python-control), checked against the
+    refined σ̄ sweep (a lower bound), whose value is taken when AB13DD missed a peak."""
+    import control as ct
+
+    slicot = float(ct.norm(sys, "inf", print_warning=False))
+    sweep = sigma_max_sweep(sys)[0]
+    return sweep if sweep > slicot * (1 + MISSED_PEAK) else slicot
+
+
 # -------------------------------------------------------------------- closed loops
 
 def closed_loop(P, K, nmeas, ncon):

@@ -1,6 +1,7 @@
 """Case runner (asecli case / reproduce): stage cache, determinism across --jobs,
 reference comparison, bad input refused before computation."""
 import json
+import os
 import shutil
 
 import pytest
@@ -64,7 +65,9 @@ def test_case_report_contents(case1):
 
 def test_cached_rerun_is_identical_and_redraws(case1):
     root, cache, s = case1
-    again = run_case(1, root / "redrawn", grid=QUICK, cache=cache)
+    env = dict(os.environ)
+    again = run_case(1, root / "redrawn", grid=QUICK, cache=cache, jobs=2)
+    assert dict(os.environ) == env      # the workers' thread settings stay in the workers
     assert all(v["cached"] for v in again["stages"].values())
     assert _numbers(again) == _numbers(s)
     assert (root / "redrawn" / "report.html").is_file()

@@ -136,14 +136,21 @@ def test_fit_of_the_case9_dscales_tracks_the_data_near_the_peak(plant9):
     assert np.allclose(sig, sw.upper, rtol=1e-5)
     wts = np.maximum((sw.upper / sw.upper.max()) ** 4, 1e-3)
     near = sw.upper > 0.9 * sw.upper.max()
-    for k, (name, _, _) in enumerate(S["scaled"]):
+    Lf, Rf = np.ones((om.size, 4)), np.ones((om.size, 6))
+    for k, (name, wi, zi) in enumerate(S["scaled"]):
         fit = dk.fit_dscale(om, data[:, k], 2, weights=wts, name=name)
         resp = np.abs([complex(fit.system(1j * w)) for w in om])
         err = DB * np.log(resp / data[:, k])
         # the reported errors are those of the returned system
         assert fit.max_db == pytest.approx(np.abs(err).max(), rel=1e-6)
         assert fit.rms_db == pytest.approx(math.sqrt(np.sum(wts * err**2) / wts.sum()), rel=1e-6)
-        assert np.abs(err[near]).max() < 3.0        # dB, where μ is within 10 % of its peak
+        Lf[:, zi], Rf[:, wi] = resp, 1 / resp
+    # Where μ is within 10 % of its peak the fitted scalings keep the scaled σ̄ within 2 %
+    # of the optimal bound. (Each D by itself can be ill-determined there — the bound is
+    # flat in it — and its data then change by dB with the BLAS's rounding, so the fit
+    # is judged by the bound it gives.)
+    fitted = np.linalg.svd(Lf[:, :, None] * Ms * Rf[:, None, :], compute_uv=False)[:, 0]
+    assert np.all(fitted[near] <= 1.02 * sw.upper[near])
 
 
 def test_bad_fit_inputs_raise():

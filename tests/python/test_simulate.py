@@ -145,7 +145,27 @@ def test_df_and_simulation_agree_closed_loop(case1):
     case, K = case1
     sw = S.lco_sweep(None, [0.0, 2000.0], [0.2], case=case, controller=K, t_end=20.0)
     for p in sw.points:
-        assert p.status == "lco" and p.agrees, p
+        assert p.status == "lco" and p.agrees and p.predicted, p
+
+
+def test_case13_has_an_lco_the_describing_function_misses():
+    """Case 13 at its design point, freeplay 0.2°: a large initial pulse settles on the
+    DF's stable LCO (amplitude within the first-harmonic bound, frequency within 1 %);
+    a small one on a second, smaller oscillation at another frequency, which the sweep
+    reports as not predicted by the DF rather than as a disagreement with the nearest
+    branch."""
+    from asecli.cases import bundled_case, load_case
+    from asecli.design import design_controller
+
+    case = load_case(bundled_case(13))
+    K = design_controller(case).reduced
+    big, small = (S.lco_sweep(None, [case.design.q], [0.2], case=case, controller=K,
+                              t_end=60.0, pulse_moment=pm).points[0] for pm in (500.0, 5.0))
+    assert big.status == "lco" and big.predicted and big.agrees, big
+    assert len(big.df_stable_hz) == 1
+    assert big.frequency_hz == pytest.approx(big.df_stable_hz[0], rel=0.01)
+    assert small.status == "lco" and small.predicted is False and small.agrees is None, small
+    assert small.amplitude_deg < 0.5 * big.amplitude_deg
 
 
 # --- closed loop ---------------------------------------------------------------------
