@@ -3,9 +3,12 @@
 find_package(SUNDIALS 6.4 REQUIRED CONFIG)
 
 # Debian's SUNDIALS 6.4 exports only the *_shared / *_static targets; newer releases add
-# the plain names. Use the plain ones where they exist.
+# the plain names. Use the plain ones where they exist. (The integrator factors its
+# Newton matrix itself, so no SUNDIALS matrix or linear-solver module is needed.)
+# Debian's 6.4.1+dfsg1-3 libraries are compiled without optimisation; a SUNDIALS built
+# with -O2/-O3 (SUNDIALS_DIR=<prefix>/lib/cmake/sundials) makes CVODE runs ~1.5x faster.
 set(ASE_SUNDIALS_LIBS)
-foreach(component cvode nvecserial sunmatrixdense sunlinsoldense)
+foreach(component cvode nvecserial)
   if(TARGET SUNDIALS::${component})
     list(APPEND ASE_SUNDIALS_LIBS SUNDIALS::${component})
   elseif(TARGET SUNDIALS::${component}_shared)

@@ -1,13 +1,15 @@
-// The only translation unit that includes SUNDIALS: CVODE (BDF, Newton, dense direct
-// solver, analytic Jacobian of the active mode, root functions on the mode's guards).
+// The only translation unit that includes SUNDIALS: CVODE (BDF, Newton with the exact
+// Newton matrix of the active mode, root functions on the mode's guards).
 #include <cvode/cvode.h>
+#include <cvode/cvode_ls.h>
 #include <nvector/nvector_serial.h>
 #include <sundials/sundials_context.h>
-#include <sunlinsol/sunlinsol_dense.h>
-#include <sunmatrix/sunmatrix_dense.h>
+#include <sundials/sundials_linearsolver.h>
 
+#include <algorithm>
 #include <cmath>
 #include <exception>
+#include <limits>
 #include <map>
 #include <sstream>
 #include <string>
@@ -27,9 +29,6 @@ struct ContextDeleter {
 struct VectorDeleter {
     void operator()(N_Vector v) const { N_VDestroy(v); }
 };
-struct MatrixDeleter {
-    void operator()(SUNMatrix m) const { SUNMatDestroy(m); }
-};
 struct SolverDeleter {
     void operator()(SUNLinearSolver s) const { SUNLinSolFree(s); }
 };
@@ -38,9 +37,114 @@ struct CvodeDeleter {
 };
 using ContextPtr = std::unique_ptr<std::remove_pointer_t<SUNContext>, ContextDeleter>;
 using VectorPtr = std::unique_ptr<std::remove_pointer_t<N_Vector>, VectorDeleter>;
-using MatrixPtr = std::unique_ptr<std::remove_pointer_t<SUNMatrix>, MatrixDeleter>;
 using SolverPtr = std::unique_ptr<std::remove_pointer_t<SUNLinearSolver>, SolverDeleter>;
 using CvodePtr = std::unique_ptr<void, CvodeDeleter>;
+
+// ---- vector kernels -------------------------------------------------------------------
+// The SUNDIALS of the development platform (Debian 6.4.1+dfsg1-3) is compiled without
+// optimisation: its serial-vector kernels were ~45 % of a closed-loop run (8 states,
+// ~17 BDF steps per 0.4 ms controller sample, dozens of vector operations per step).
+// The integrator's vectors keep the serial layout but carry these kernels; CVODE's
+// internal vectors are clones and inherit them. Operations not replaced here (not on
+// CVODE's BDF path with this setup) keep the library's.
+// (Plain loops: at n ≈ 8 Eigen's alignment handling for runtime sizes costs as much as
+// the arithmetic.)
+template <class F>
+void each(N_Vector z, F f) {
+    const sunindextype n = NV_LENGTH_S(z);
+    for (sunindextype i = 0; i < n; ++i) f(i);
+}
+
+void k_linearsum(realtype a, N_Vector x, realtype b, N_Vector y, N_Vector z) {
+    const realtype *xd = NV_DATA_S(x), *yd = NV_DATA_S(y);
+    realtype* zd = NV_DATA_S(z);
+    each(z, [&](sunindextype i) { zd[i] = a * xd[i] + b * yd[i]; });
+}
+void k_const(realtype c, N_Vector z) {
+    realtype* zd = NV_DATA_S(z);
+    each(z, [&](sunindextype i) { zd[i] = c; });
+}
+void k_prod(N_Vector x, N_Vector y, N_Vector z) {
+    const realtype *xd = NV_DATA_S(x), *yd = NV_DATA_S(y);
+    realtype* zd = NV_DATA_S(z);
+    each(z, [&](sunindextype i) { zd[i] = xd[i] * yd[i]; });
+}
+void k_div(N_Vector x, N_Vector y, N_Vector z) {
+    const realtype *xd = NV_DATA_S(x), *yd = NV_DATA_S(y);
+    realtype* zd = NV_DATA_S(z);
+    each(z, [&](sunindextype i) { zd[i] = xd[i] / yd[i]; });
+}
+void k_scale(realtype c, N_Vector x, N_Vector z) {
+    const realtype* xd = NV_DATA_S(x);
+    realtype* zd = NV_DATA_S(z);
+    each(z, [&](sunindextype i) { zd[i] = c * xd[i]; });
+}
+void k_abs(N_Vector x, N_Vector z) {
+    const realtype* xd = NV_DATA_S(x);
+    realtype* zd = NV_DATA_S(z);
+    each(z, [&](sunindextype i) { zd[i] = std::abs(xd[i]); });
+}
+void k_inv(N_Vector x, N_Vector z) {
+    const realtype* xd = NV_DATA_S(x);
+    realtype* zd = NV_DATA_S(z);
+    each(z, [&](sunindextype i) { zd[i] = 1.0 / xd[i]; });
+}
+void k_addconst(N_Vector x, realtype b, N_Vector z) {
+    const realtype* xd = NV_DATA_S(x);
+    realtype* zd = NV_DATA_S(z);
+    each(z, [&](sunindextype i) { zd[i] = xd[i] + b; });
+}
+realtype k_maxnorm(N_Vector x) {
+    const realtype* xd = NV_DATA_S(x);
+    realtype m = 0;
+    each(x, [&](sunindextype i) { m = std::max(m, std::abs(xd[i])); });
+    return m;
+}
+realtype k_wrmsnorm(N_Vector x, N_Vector w) {
+    const realtype *xd = NV_DATA_S(x), *wd = NV_DATA_S(w);
+    realtype s = 0;
+    each(x, [&](sunindextype i) { s += (xd[i] * wd[i]) * (xd[i] * wd[i]); });
+    return std::sqrt(s / static_cast<realtype>(NV_LENGTH_S(x)));
+}
+// The fused operations run element by element: z may be one of the inputs.
+int k_linearcombination(int nv, realtype* c, N_Vector* X, N_Vector z) {
+    realtype* zd = NV_DATA_S(z);
+    each(z, [&](sunindextype j) {
+        realtype s = 0;
+        for (int i = 0; i < nv; ++i) s += c[i] * NV_DATA_S(X[i])[j];
+        zd[j] = s;
+    });
+    return 0;
+}
+int k_scaleaddmulti(int nv, realtype* a, N_Vector x, N_Vector* Y, N_Vector* Z) {
+    for (int i = 0; i < nv; ++i) {
+        const realtype *xd = NV_DATA_S(x), *yd = NV_DATA_S(Y[i]);
+        realtype* zd = NV_DATA_S(Z[i]);
+        each(x, [&](sunindextype j) { zd[j] = a[i] * xd[j] + yd[j]; });
+    }
+    return 0;
+}
+int k_scalevectorarray(int nv, realtype* c, N_Vector* X, N_Vector* Z) {
+    for (int i = 0; i < nv; ++i) k_scale(c[i], X[i], Z[i]);
+    return 0;
+}
+
+void use_compiled_kernels(N_Vector v) {
+    N_Vector_Ops o = v->ops;
+    o->nvlinearsum = k_linearsum;
+    o->nvconst = k_const;
+    o->nvprod = k_prod;
+    o->nvdiv = k_div;
+    o->nvscale = k_scale;
+    o->nvabs = k_abs;
+    o->nvinv = k_inv;
+    o->nvaddconst = k_addconst;
+    o->nvmaxnorm = k_maxnorm;
+    o->nvwrmsnorm = k_wrmsnorm;
+    o->nvlinearcombination = k_linearcombination;
+    o->nvscaleaddmulti = k_scaleaddmulti;
+    o->nvscalevectorarray = k_scalevectorarray;
+}
 
 template <class P>
 P created(P p, const char* what) {
@@ -50,20 +154,119 @@ P created(P p, const char* what) {
 
 // Data the C callbacks see. Callbacks are noexcept: they store the exception.
 struct CallbackData {
-    ModeSystem sys;
-    std::vector<Guard> guards;
+    const ModeSystem* sys = nullptr;  // active mode
+    const std::vector<Guard>* guards = nullptr;
     Eigen::VectorXd u, fu;  // inputs and E u + f
     std::exception_ptr error;
     std::string last_message;  // from the SUNDIALS error handler
 };
 
+// Per mode: the linear system and its guards.
+struct ModeData {
+    ModeSystem sys;
+    std::vector<Guard> guards;
+};
+
+// Newton matrix I − γ A of the active mode, factored and solved here (a SUNDIALS
+// "matrix-embedded" linear solver: CVODE passes only right-hand sides). Each mode is
+// linear, so this is the exact Newton matrix; it is re-factored when γ or the mode
+// changed (about every second solve: γ follows the step size and order). CVODE's dense
+// path instead re-forms and re-factors I − γ' J from a saved Jacobian only when γ has
+// drifted by 30 %, iterates with the stale γ' in between, and was a third of the run
+// time. Plain loops: at n ≈ 8 Eigen's dynamic-size LU spends more in dispatch than in
+// arithmetic.
+class NewtonSolver {
+public:
+    void* cvode = nullptr;
+    long factorizations = 0;
+
+    void set_mode(const ModeData& m) {
+        A_ = &m.sys.A;
+        const auto n = A_->rows();
+        lu_.resize(n, n);
+        piv_.resize(static_cast<std::size_t>(n));
+        gamma_ = std::numeric_limits<double>::quiet_NaN();
+    }
+
+    // x = (I − γ A)⁻¹ b; false if I − γ A is singular to working precision.
+    bool solve(double gamma, const double* b, double* x) {
+        const Eigen::Index n = lu_.rows();
+        if (!(gamma == gamma_) && !factor(gamma)) return false;
+        const double* a = lu_.data();  // column-major, a[i + j n]: L below (unit), U on/above
+        std::copy(b, b + n, x);
+        for (Eigen::Index k = 0; k < n; ++k) {
+            std::swap(x[k], x[piv_[static_cast<std::size_t>(k)]]);
+            for (Eigen::Index i = k + 1; i < n; ++i) x[i] -= a[i + k * n] * x[k];
+        }
+        for (Eigen::Index k = n - 1; k >= 0; --k) {
+            x[k] /= a[k + k * n];
+            for (Eigen::Index i = 0; i < k; ++i) x[i] -= a[i + k * n] * x[k];
+        }
+        return true;
+    }
+
+private:
+    // LU with partial pivoting of I − γ A, right-looking, in place.
+    bool factor(double gamma) {
+        const Eigen::Index n = lu_.rows();
+        const double* m = A_->data();
+        double* a = lu_.data();
+        for (Eigen::Index i = 0; i < n * n; ++i) a[i] = -gamma * m[i];
+        for (Eigen::Index k = 0; k < n; ++k) a[k + k * n] += 1.0;
+        for (Eigen::Index k = 0; k < n; ++k) {
+            Eigen::Index p = k;
+            for (Eigen::Index i = k + 1; i < n; ++i)
+                if (std::abs(a[i + k * n]) > std::abs(a[p + k * n])) p = i;
+            piv_[static_cast<std::size_t>(k)] = p;
+            if (!(a[p + k * n] != 0.0 && std::isfinite(a[p + k * n]))) {
+                gamma_ = std::numeric_limits<double>::quiet_NaN();
+                return false;
+            }
+            if (p != k)
+                for (Eigen::Index j = 0; j < n; ++j) std::swap(a[k + j * n], a[p + j * n]);
+            const double inv = 1.0 / a[k + k * n];
+            for (Eigen::Index i = k + 1; i < n; ++i) a[i + k * n] *= inv;
+            for (Eigen::Index j = k + 1; j < n; ++j) {
+                const double akj = a[k + j * n];
+                for (Eigen::Index i = k + 1; i < n; ++i) a[i + j * n] -= a[i + k * n] * akj;
+            }
+        }
+        gamma_ = gamma;
+        ++factorizations;
+        return true;
+    }
+
+    const Eigen::MatrixXd* A_ = nullptr;
+    Eigen::MatrixXd lu_;
+    std::vector<Eigen::Index> piv_;
+    double gamma_ = std::numeric_limits<double>::quiet_NaN();  // of lu_; NaN = none
+};
+
+SUNLinearSolver_Type newton_type(SUNLinearSolver) { return SUNLINEARSOLVER_MATRIX_EMBEDDED; }
+
+// The solve is exact, so CVODE's scaling vectors (for iterative solvers) are not needed;
+// accepting them keeps CVODE from computing a substitute tolerance on every solve.
+int newton_scaling(SUNLinearSolver, N_Vector, N_Vector) { return SUNLS_SUCCESS; }
+
+int newton_solve(SUNLinearSolver S, SUNMatrix, N_Vector x, N_Vector b, realtype) noexcept {
+    auto* m = static_cast<NewtonSolver*>(S->content);
+    realtype gamma = 0;
+    if (CVodeGetCurrentGamma(m->cvode, &gamma) != CV_SUCCESS) return SUNLS_MEM_NULL;
+    // Singular: recoverable, CVODE retries with a smaller step.
+    return m->solve(gamma, NV_DATA_S(b), NV_DATA_S(x)) ? SUNLS_SUCCESS : SUNLS_PACKAGE_FAIL_REC;
+}
+
+int newton_free(SUNLinearSolver S) {
+    SUNLinSolFreeEmpty(S);  // the content is owned by the integrator
+    return SUNLS_SUCCESS;
+}
+
 int rhs(realtype /*t*/, N_Vector y, N_Vector ydot, void* user) noexcept {
     auto* d = static_cast<CallbackData*>(user);
     try {
-        const auto n = d->sys.A.rows();
-        Eigen::Map<const Eigen::VectorXd> Y(N_VGetArrayPointer(y), n);
-        Eigen::Map<Eigen::VectorXd> Yd(N_VGetArrayPointer(ydot), n);
-        Yd.noalias() = d->sys.A * Y;
+        const auto n = d->sys->A.rows();
+        Eigen::Map<Eigen::VectorXd> Yd(NV_DATA_S(ydot), n);
+        small_product(d->sys->A, NV_DATA_S(y), Yd.data());
         Yd += d->fu;
         return Yd.allFinite() ? 0 : 1;  // non-finite: recoverable, CVODE retries smaller
     } catch (...) {
@@ -72,22 +275,14 @@ int rhs(realtype /*t*/, N_Vector y, N_Vector ydot, void* user) noexcept {
     }
 }
 
-int jac(realtype /*t*/, N_Vector /*y*/, N_Vector /*fy*/, SUNMatrix J, void* user,
-        N_Vector, N_Vector, N_Vector) noexcept {
-    auto* d = static_cast<CallbackData*>(user);
-    const auto n = d->sys.A.rows();
-    for (Eigen::Index j = 0; j < n; ++j) {
-        realtype* col = SUNDenseMatrix_Column(J, j);
-        for (Eigen::Index i = 0; i < n; ++i) col[i] = d->sys.A(i, j);
-    }
-    return 0;
-}
-
 int roots(realtype /*t*/, N_Vector y, realtype* gout, void* user) noexcept {
     auto* d = static_cast<CallbackData*>(user);
     try {
-        Eigen::Map<const Eigen::VectorXd> Y(N_VGetArrayPointer(y), d->sys.A.rows());
-        for (std::size_t i = 0; i < d->guards.size(); ++i) gout[i] = d->guards[i].value(Y, d->u);
+        // (Guard::value takes a VectorXd: a Map would be copied into a temporary.)
+        Eigen::Map<const Eigen::VectorXd> Y(NV_DATA_S(y), NV_LENGTH_S(y));
+        const std::vector<Guard>& g = *d->guards;
+        for (std::size_t i = 0; i < g.size(); ++i)
+            gout[i] = g[i].c.dot(Y) + g[i].e.dot(d->u) + g[i].d;
         return 0;
     } catch (...) {
         d->error = std::current_exception();
@@ -110,16 +305,30 @@ public:
             throw NumericalError("SUNDIALS: could not create the context");
         ctx_.reset(ctx);
         y_.reset(created(N_VNew_Serial(n_, ctx_.get()), "N_Vector"));
+        use_compiled_kernels(y_.get());
         N_VConst(0.0, y_.get());
-        J_.reset(created(SUNDenseMatrix(n_, n_, ctx_.get()), "dense matrix"));
-        ls_.reset(created(SUNLinSol_Dense(y_.get(), J_.get(), ctx_.get()), "dense linear solver"));
+        ls_.reset(created(SUNLinSolNewEmpty(ctx_.get()), "linear solver"));
+        ls_->content = &newton_;
+        ls_->ops->gettype = newton_type;
+        ls_->ops->setscalingvectors = newton_scaling;
+        ls_->ops->solve = newton_solve;
+        ls_->ops->free = newton_free;
         mem_.reset(created(CVodeCreate(CV_BDF, ctx_.get()), "CVODE memory"));
+        newton_.cvode = mem_.get();
         check(CVodeSetErrHandlerFn(mem_.get(), error_handler, &data_), "CVodeSetErrHandlerFn", 0);
         check(CVodeInit(mem_.get(), rhs, 0.0, y_.get()), "CVodeInit", 0);
         check(CVodeSStolerances(mem_.get(), opt_.rtol, opt_.atol), "CVodeSStolerances", 0);
         check(CVodeSetUserData(mem_.get(), &data_), "CVodeSetUserData", 0);
-        check(CVodeSetLinearSolver(mem_.get(), ls_.get(), J_.get()), "CVodeSetLinearSolver", 0);
-        check(CVodeSetJacFn(mem_.get(), jac), "CVodeSetJacFn", 0);
+        check(CVodeSetLinearSolver(mem_.get(), ls_.get(), nullptr), "CVodeSetLinearSolver", 0);
+        // With the exact Newton matrix of a linear mode the first Newton iteration solves
+        // the corrector equation (to rounding), so the convergence test, made for nonlinear
+        // problems, needs no margin: with coefficient 1 it accepts the first iteration
+        // exactly when the error test can pass (both compare the correction with the
+        // tolerance; a rejected step would fail the error test anyway). The shortcut that
+        // takes a small right-hand side itself as the solution (meant for iterative
+        // solvers) is confined to negligible ones.
+        check(CVodeSetNonlinConvCoef(mem_.get(), 1.0), "CVodeSetNonlinConvCoef", 0);
+        check(CVodeSetEpsLin(mem_.get(), 1e-12), "CVodeSetEpsLin", 0);
         check(CVodeSetMaxNumSteps(mem_.get(), opt_.max_steps), "CVodeSetMaxNumSteps", 0);
         if (opt_.max_step > 0)
             check(CVodeSetMaxStep(mem_.get(), opt_.max_step), "CVodeSetMaxStep", 0);
@@ -148,21 +357,26 @@ private:
         if (mode != data_mode_) {
             auto it = modes_.find(mode);
             if (it == modes_.end())
-                it = modes_.emplace(mode, std::make_pair(sys_.mode(mode), sys_.guards(mode))).first;
-            data_.sys = it->second.first;
-            data_.guards = it->second.second;
-            data_mode_ = mode;
+                it = modes_.emplace(mode, ModeData{sys_.mode(mode), sys_.guards(mode)}).first;
+            data_.sys = &it->second.sys;
+            data_.guards = &it->second.guards;
+            newton_.set_mode(it->second);
         }
-        data_.fu = data_.sys.E * data_.u + data_.sys.f;
+        data_.fu.noalias() = data_.sys->E * data_.u;
+        data_.fu += data_.sys->f;
         Eigen::Map<Eigen::VectorXd>(N_VGetArrayPointer(y_.get()), n_) = z;
         check(CVodeReInit(mem_.get(), t, y_.get()), "CVodeReInit", t);
         ++stats.reinits;
-        const int ng = static_cast<int>(data_.guards.size());
-        check(CVodeRootInit(mem_.get(), ng, ng > 0 ? roots : nullptr), "CVodeRootInit", t);
-        if (ng > 0) {
-            std::vector<int> dir(ng);
-            for (int i = 0; i < ng; ++i) dir[i] = data_.guards[i].direction;
-            check(CVodeSetRootDirection(mem_.get(), dir.data()), "CVodeSetRootDirection", t);
+        // The root functions survive CVodeReInit: set them only when the mode changes.
+        if (mode != data_mode_) {
+            const int ng = static_cast<int>(data_.guards->size());
+            check(CVodeRootInit(mem_.get(), ng, ng > 0 ? roots : nullptr), "CVodeRootInit", t);
+            if (ng > 0) {
+                std::vector<int> dir(ng);
+                for (int i = 0; i < ng; ++i) dir[i] = (*data_.guards)[i].direction;
+                check(CVodeSetRootDirection(mem_.get(), dir.data()), "CVodeSetRootDirection", t);
+            }
+            data_mode_ = mode;
         }
         check(CVodeSetStopTime(mem_.get(), stop_), "CVodeSetStopTime", t);
     }
@@ -189,12 +403,13 @@ private:
             z = Y;
             if (flag != CV_ROOT_RETURN) return t;
             // A guard of the active mode fired: switch and restart the integrator there.
-            std::vector<int> found(data_.guards.size(), 0);
+            const std::vector<Guard>& guards = *data_.guards;
+            std::vector<int> found(guards.size(), 0);
             check(CVodeGetRootInfo(mem_.get(), found.data()), "CVodeGetRootInfo", t);
             int next = mode;
             for (std::size_t i = 0; i < found.size(); ++i)
                 if (found[i] != 0) {
-                    next = data_.guards[i].target;
+                    next = guards[i].target;
                     break;
                 }
             if (next == mode) continue;
@@ -216,7 +431,7 @@ private:
         long v = 0;
         if (CVodeGetNumSteps(mem_.get(), &v) == CV_SUCCESS) s.steps += v;
         if (CVodeGetNumRhsEvals(mem_.get(), &v) == CV_SUCCESS) s.rhs_evals += v;
-        if (CVodeGetNumJacEvals(mem_.get(), &v) == CV_SUCCESS) s.jac_evals += v;
+        s.jac_evals += std::exchange(newton_.factorizations, 0);
         if (CVodeGetNumErrTestFails(mem_.get(), &v) == CV_SUCCESS) s.error_test_failures += v;
         if (CVodeGetNumNonlinSolvConvFails(mem_.get(), &v) == CV_SUCCESS)
             s.convergence_failures += v;
@@ -241,12 +456,13 @@ private:
     double stop_ = 0;           // segment end (CVodeSetStopTime)
     double last_event_ = -INFINITY;
     int at_instant_ = 0;
-    int data_mode_ = -1;  // mode whose matrices data_ holds
-    std::map<int, std::pair<ModeSystem, std::vector<Guard>>> modes_;
+    int data_mode_ = -1;  // mode whose matrices and root functions are set
+    // (std::map: node addresses stay valid, data_ and newton_ point into it.)
+    std::map<int, ModeData> modes_;
+    NewtonSolver newton_;
     // Declaration order = reverse destruction order: CVODE memory goes first.
     ContextPtr ctx_;
     VectorPtr y_;
-    MatrixPtr J_;
     SolverPtr ls_;
     CvodePtr mem_;
 };

@@ -1,6 +1,6 @@
 // Exact discretisation of the piecewise-linear loop: per mode, the matrix exponential of
 // the system augmented with its held inputs; guards located inside the step on the exact
-// trajectory (Illinois regula falsi on the guard value, which is analytic in τ).
+// trajectory (Newton on the guard value, which is analytic in τ).
 #include <unsupported/Eigen/MatrixFunctions>
 
 #include <cmath>
@@ -32,6 +32,12 @@ Propagator propagator(const ModeSystem& m, double h) {
 
 namespace {
 
+// Flows over odd lengths (event location, the rest of a step after an event) use the
+// Taylor series of the exact solution when ‖A‖₁ |s| is at most this: the terms then fall
+// below rounding within ~30 matrix-vector products, against ~70 000 instructions for one
+// matrix exponential of the augmented system.
+constexpr double kTaylorNorm = 4.0;
+
 class ExactIntegrator final : public SegmentIntegrator {
 public:
     explicit ExactIntegrator(const FreeplaySystem& sys) : sys_(sys) {}
@@ -52,13 +58,17 @@ private:
     struct ModeData {
         ModeSystem sys;
         std::vector<Guard> guards;
-        std::map<long long, Propagator> cache;  // by step length (1e-13 s resolution)
+        std::vector<Eigen::RowVectorXd> guard_rates;  // c A of each guard: d(c z)/dt = c ż
+        double norm = 0;                              // ‖A‖₁
+        std::map<long long, Propagator> cache;        // by step length (1e-13 s resolution)
     };
 
     ModeData& mode_data(int id) {
         auto it = modes_.find(id);
         if (it == modes_.end()) {
-            ModeData d{sys_.mode(id), sys_.guards(id), {}};
+            ModeData d{sys_.mode(id), sys_.guards(id), {}, 0, {}};
+            for (const Guard& g : d.guards) d.guard_rates.emplace_back(g.c * d.sys.A);
+            d.norm = d.sys.A.cwiseAbs().colwise().sum().maxCoeff();
             it = modes_.emplace(id, std::move(d)).first;
         }
         return it->second;
@@ -68,50 +78,91 @@ private:
         const long long key = std::llround(h * 1e13);
         auto it = d.cache.find(key);
         if (it == d.cache.end()) {
-            if (d.cache.size() > 64) d.cache.clear();  // odd lengths after events
+            if (d.cache.size() > 64) d.cache.clear();  // odd lengths from the stepping API
             it = d.cache.emplace(key, propagator(d.sys, h)).first;
             ++stats.matrix_exponentials;
         }
         return it->second;
     }
 
-    Eigen::VectorXd advance(const Propagator& p, const Eigen::VectorXd& z,
-                            const Eigen::VectorXd& u) const {
-        return p.Phi * z + p.Gu * u + p.Gf;
+    // b = E u + f of the mode: ż = A z + b.
+    void forcing(const ModeData& d, const Eigen::VectorXd& u) {
+        b_.noalias() = d.sys.E * u;
+        b_ += d.sys.f;
+    }
+
+    // out = state s after z in mode d (s may be negative), b_ = the mode's forcing.
+    // Taylor series z + s ż + s²/2 A ż + …, term k+1 = s/(k+1) A term k: its norm is at most
+    // ‖A‖₁ |s|/(k+1) times term k's, which bounds the rest of the series; it stops when
+    // that is below 2⁻⁵³ of the result.
+    void flow(const ModeData& d, const Eigen::VectorXd& z, const Eigen::VectorXd& u, double s,
+              Eigen::VectorXd& out, SimStats& stats) {
+        const double ns = d.norm * std::abs(s);
+        if (!(ns <= kTaylorNorm)) {
+            const Propagator p = propagator(d.sys, s);
+            ++stats.matrix_exponentials;
+            out.noalias() = p.Phi * z;
+            out.noalias() += p.Gu * u;
+            out += p.Gf;
+            return;
+        }
+        small_product(d.sys.A, z.data(), term_.data());
+        term_ += b_;
+        term_ *= s;
+        out = z + term_;
+        double last = term_.lpNorm<1>();
+        for (int k = 2; k < 100; ++k) {
+            // ≥ ‖term k‖; the terms from k on sum to at most twice this once k > 2 ns.
+            const double bound = last * ns / k;
+            if (k > 2 * ns && bound <= 0x1p-54 * out.lpNorm<1>()) break;
+            small_product(d.sys.A, term_.data(), next_.data());
+            term_.swap(next_);
+            term_ *= s / k;
+            out += term_;
+            last = term_.lpNorm<1>();
+        }
     }
 
     // From (t, z) to t_end in the active mode, switching modes at the guards.
     void step_to(double t, double t_end, Eigen::VectorXd& z, int& mode, const Eigen::VectorXd& u,
                  std::vector<ContactEvent>& events, SimStats& stats) {
+        const Eigen::Index n = z.size();
+        z1_.resize(n);
+        term_.resize(n);
+        next_.resize(n);
         int at_instant = 0;
+        bool regular = true;  // the step from the output grid: its propagator recurs
         while (t < t_end) {
             ModeData& d = mode_data(mode);
+            forcing(d, u);
             const double h = t_end - t;
-            const Propagator& P = cached(d, h, stats);
-            Eigen::VectorXd& z1 = z1_;  // (member buffer: no allocation per step)
-            z1.noalias() = P.Phi * z;
-            z1.noalias() += P.Gu * u;
-            z1 += P.Gf;
+            if (regular) {
+                const Propagator& P = cached(d, h, stats);
+                z1_ = P.Gf;
+                add_product(P.Phi, z.data(), z1_.data());
+                add_product(P.Gu, u.data(), z1_.data());
+            } else {
+                flow(d, z, u, h, z1_, stats);
+            }
             ++stats.steps;
             // Earliest guard crossing in (t, t_end]: strictly on the "before" side at the
             // start, on or past zero at the end.
             double tau_min = INFINITY;
             int target = mode;
-            Eigen::VectorXd z_event;
-            for (const Guard& g : d.guards) {
+            for (std::size_t i = 0; i < d.guards.size(); ++i) {
+                const Guard& g = d.guards[i];
                 const double v0 = g.direction * g.value(z, u);
-                const double v1 = g.direction * g.value(z1, u);
+                const double v1 = g.direction * g.value(z1_, u);
                 if (!(v0 < 0 && v1 >= 0)) continue;
-                Eigen::VectorXd zr;
-                const double tau = locate(d, g, z, u, h, v0, v1, zr, stats);
+                const double tau = locate(d, i, z, u, h, v0, v1, stats);
                 if (tau < tau_min) {
                     tau_min = tau;
                     target = g.target;
-                    z_event = std::move(zr);
+                    z_event_ = z_hi_;
                 }
             }
             if (target == mode) {
-                z.swap(z1);
+                z.swap(z1_);
                 return;
             }
             at_instant = tau_min <= 1e-14 * std::max(1.0, std::abs(t)) ? at_instant + 1 : 0;
@@ -120,44 +171,50 @@ private:
                                      " s (" + std::to_string(at_instant) +
                                      " mode changes at one instant)");
             t = (tau_min >= h) ? t_end : t + tau_min;
-            z = std::move(z_event);
+            z = z_event_;
             events.push_back({t, mode, target});
             ++stats.events;
             mode = target;
+            regular = false;
         }
     }
 
-    // Root of the guard on the exact trajectory in (0, h]; returns the right end of the
-    // final bracket (the guard has crossed there) and the state at it. The first trial is
-    // the root of the cubic Hermite interpolant of the guard value (values and slopes at
-    // both ends, exact), then safeguarded Newton on the exact trajectory (the slope along
-    // it is c (A z + E u + f)): ~2 matrix exponentials per event instead of ~6 for regula
-    // falsi; bisection takes over if Newton leaves the bracket or stalls.
-    double locate(ModeData& d, const Guard& g, const Eigen::VectorXd& z, const Eigen::VectorXd& u,
-                  double h, double f_lo, double f_hi, Eigen::VectorXd& z_hi, SimStats& stats) {
+    // Root of guard i on the exact trajectory in (0, h] from z (z1_ = the state at h);
+    // returns the right end of the final bracket (the guard has crossed there), the state
+    // at it in z_hi_. The first trial is the root of the cubic Hermite interpolant of the
+    // guard value (values and slopes at both ends, exact), then safeguarded Newton on the
+    // exact trajectory (the slope along it is c (A z + b)); bisection takes over if Newton
+    // leaves the bracket or stalls. Each trial state flows from the nearer bracket end.
+    double locate(const ModeData& d, std::size_t i, const Eigen::VectorXd& z,
+                  const Eigen::VectorXd& u, double h, double f_lo, double f_hi, SimStats& stats) {
+        const Guard& g = d.guards[i];
         const double dir = g.direction;
+        const double rate0 = g.c.dot(b_);
         auto slope = [&](const Eigen::VectorXd& x) {
-            return dir * g.c.dot(d.sys.A * x + d.sys.E * u + d.sys.f);
+            return dir * (d.guard_rates[i].dot(x) + rate0);
         };
         double lo = 0, hi = h;
-        z_hi = advance(cached(d, h, stats), z, u);
+        z_lo_ = z;
+        z_hi_ = z1_;
         const double tol = 1e-13 * std::max(1.0, h);
-        double tau = hermite_root(f_lo, f_hi, slope(z) * h, slope(z_hi) * h) * h;
+        double tau = hermite_root(f_lo, f_hi, slope(z) * h, slope(z_hi_) * h) * h;
         for (int it = 0; it < 100 && hi - lo > tol; ++it) {
             if (!(tau > lo && tau < hi) || it >= 12) tau = 0.5 * (lo + hi);
-            const Eigen::VectorXd zt = advance(propagator(d.sys, tau), z, u);
-            ++stats.matrix_exponentials;
-            const double ft = dir * g.value(zt, u);
+            if (tau - lo <= hi - tau)
+                flow(d, z_lo_, u, tau - lo, z_t_, stats);
+            else
+                flow(d, z_hi_, u, tau - hi, z_t_, stats);
+            const double ft = dir * g.value(z_t_, u);
             if (ft >= 0) {
                 hi = tau;
-                z_hi = zt;
+                z_hi_ = z_t_;
                 if (ft == 0) break;
             } else {
                 lo = tau;
+                z_lo_ = z_t_;
             }
             if (hi - lo <= tol) break;
-            const double st = slope(zt);
-            const double step = -ft / st;
+            const double step = -ft / slope(z_t_);
             if (std::isfinite(step) && std::abs(step) < 0.5 * tol) {
                 if (ft >= 0) break;               // converged on the crossed side
                 tau = std::min(tau + tol, hi);    // close the bracket just past the root
@@ -187,7 +244,9 @@ private:
 
     const FreeplaySystem& sys_;
     std::map<int, ModeData> modes_;
-    Eigen::VectorXd z1_;
+    // Work vectors (no allocation per step): the step's end state, the event state, the
+    // bracket and trial states of locate, the mode's forcing, Taylor terms.
+    Eigen::VectorXd z1_, z_event_, z_lo_, z_hi_, z_t_, b_, term_, next_;
 };
 
 }  // namespace

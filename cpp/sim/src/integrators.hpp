@@ -1,6 +1,7 @@
 #pragma once
 // Internal: integrators of the piecewise-linear loop over one segment of constant inputs.
 #include <Eigen/Dense>
+#include <algorithm>
 #include <functional>
 #include <memory>
 #include <vector>
@@ -34,6 +35,25 @@ struct Propagator {
     Eigen::VectorXd Gf;
 };
 Propagator propagator(const ModeSystem& m, double h);
+
+// y += M x for a small column-major M (y must not overlap x), as a sum of columns in
+// plain loops. At the loop's sizes (a few to ~20) Eigen's dynamic-size product spends
+// more in dispatch than in arithmetic, and these products are the inner loops of the
+// integrators and of the controller update.
+inline void add_product(const Eigen::MatrixXd& M, const double* x, double* y) {
+    const Eigen::Index r = M.rows(), c = M.cols();
+    const double* m = M.data();
+    for (Eigen::Index j = 0; j < c; ++j) {
+        const double xj = x[j];
+        for (Eigen::Index i = 0; i < r; ++i) y[i] += m[i + j * r] * xj;
+    }
+}
+
+// y = M x, as add_product.
+inline void small_product(const Eigen::MatrixXd& M, const double* x, double* y) {
+    std::fill(y, y + M.rows(), 0.0);
+    add_product(M, x, y);
+}
 
 // Guard-switch limit: more than this many events at one instant is chattering.
 constexpr int kMaxEventsAtInstant = 100;

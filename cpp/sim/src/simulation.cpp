@@ -206,6 +206,16 @@ public:
             throw InvalidInput("x0 has " + std::to_string(opt_.x0.size()) +
                                " entries: the plant has " +
                                std::to_string(sys_.n_plant_states()) + " states");
+        if (discrete_) {
+            for (const std::string& name : opt_.controller.inputs) {
+                if (name == "command")
+                    k_inputs_.push_back({ControllerInput::Command, {}});
+                else if (name == "alpha_meas")
+                    k_inputs_.push_back({ControllerInput::Sensor, {}});
+                else
+                    k_inputs_.push_back({ControllerInput::Plant, sys_.signal_row(name)});
+            }
+        }
         reset();
     }
 
@@ -234,9 +244,16 @@ public:
     }
 
     void advance_to(double T) {
+        const auto wall0 = std::chrono::steady_clock::now();
+        run_to(T);
+        add_wall_time(wall0);
+    }
+
+    // advance_to without the wall clock (simulate() times the whole run: reading the
+    // clock twice per controller sample was 6 % of an exact-path run).
+    void run_to(double T) {
         if (!(std::isfinite(T) && T >= t_))  // (message built only on failure)
             require(false, "advance_to t [s]", T, ">= the current time " + std::to_string(t_));
-        const auto wall0 = std::chrono::steady_clock::now();
         // Snap onto the output / sample grids to avoid slivers.
         auto snap = [](double x, double dt) {
             const double k = std::round(x / dt);
@@ -263,8 +280,11 @@ public:
                                    history_.events, stats_);
             t_ = seg_end;
         }
+    }
+
+    void add_wall_time(std::chrono::steady_clock::time_point since) {
         stats_.wall_seconds +=
-            std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - since).count();
     }
 
     double time() const { return t_; }
@@ -322,6 +342,22 @@ public:
         history_.stats = stats_;
         return history_;
     }
+    // The history moved out (simulate(): the engine ends with the run).
+    SimResult take_history() {
+        history();
+        return std::move(history_);
+    }
+
+    // Capacity for a run to t_end (simulate()): growing 13 histories by doubling copied
+    // them and touched twice the memory (page faults were ~10 % of an exact-path run).
+    void reserve_history() {
+        const auto n = static_cast<std::size_t>(std::ceil(opt_.t_end * opt_.output_rate)) + 2;
+        SimResult& r = history_;
+        for (auto* v : {&r.t, &r.h, &r.alpha, &r.theta, &r.gap, &r.alpha_dot, &r.current,
+                        &r.torque, &r.sensor, &r.command, &r.z_q_h, &r.z_q_alpha})
+            v->reserve(n);
+        r.mode.reserve(n);
+    }
 
 private:
     double saturate(double i) const {
@@ -360,19 +396,17 @@ private:
         if (discrete_) {
             const Controller& K = opt_.controller;
             Eigen::VectorXd& w = w_;
-            w.resize(static_cast<Eigen::Index>(K.inputs.size()));
-            for (std::size_t j = 0; j < K.inputs.size(); ++j) {
-                const std::string& s = K.inputs[j];
-                if (s == "command")
-                    w(j) = command_;
-                else if (s == "alpha_meas")
-                    w(j) = sensor_;
-                else
-                    w(j) = sys_.signal_row(s).dot(z_.head(sys_.n_plant_states()));
+            w.resize(static_cast<Eigen::Index>(k_inputs_.size()));
+            for (std::size_t j = 0; j < k_inputs_.size(); ++j) {
+                const ControllerInput& in = k_inputs_[j];
+                w(j) = in.source == ControllerInput::Command  ? command_
+                       : in.source == ControllerInput::Sensor ? sensor_
+                                                              : in.row.dot(z_.head(sys_.n_plant_states()));
             }
             const double i = K.C.row(0).dot(xk_) + K.D.row(0).dot(w);
-            xk_next_.noalias() = K.A * xk_;
-            xk_next_.noalias() += K.B * w;
+            xk_next_.resize(xk_.size());
+            detail::small_product(K.A, xk_.data(), xk_next_.data());
+            detail::add_product(K.B, w.data(), xk_next_.data());
             xk_.swap(xk_next_);
             u_(2) = saturate(i);
             if (!std::isfinite(u_(2)))
@@ -411,8 +445,16 @@ private:
         r.mode.push_back(mode);
     }
 
+    // A discrete controller's input: the limited command, the sensor sample, or an exact
+    // plant signal (row over the plant states).
+    struct ControllerInput {
+        enum Source { Command, Sensor, Plant } source;
+        Eigen::RowVectorXd row;
+    };
+
     FreeplaySystem sys_;
     const SimOptions& opt_;
+    std::vector<ControllerInput> k_inputs_;
     std::unique_ptr<detail::SegmentIntegrator> integrator_;
     double dt_out_ = 0, ts_ = 0, lsb_ = 0;
     bool discrete_ = false;
@@ -447,7 +489,9 @@ const SimStats& Simulator::stats() const { return engine_->stats(); }
 const SimResult& Simulator::history() const { return engine_->history(); }
 
 SimResult simulate(const AeroelasticModel& model, const SimOptions& options) {
-    Simulator sim(model, options);
+    Engine sim(model, options);
+    sim.reserve_history();
+    const auto wall0 = std::chrono::steady_clock::now();
     // Instants at which the held inputs change: pulse edges and command samples.
     std::set<double> breaks;
     for (const Pulse& p : options.pulses) {
@@ -465,21 +509,29 @@ SimResult simulate(const AeroelasticModel& model, const SimOptions& options) {
     if (has_command) v["command"] = 0.0;
     double& vF = v["F_ext"];
     double& vM = v["M_ext"];
-    auto inputs_at = [&](double t) -> const std::map<std::string, double>& {
-        vF = vM = 0.0;
+    double* vC = has_command ? &v.at("command") : nullptr;
+    // Updates v to the inputs at t; true if a value changed. set_inputs (by name) costs
+    // more than an exact-path sample, and with pulses and a step command most samples
+    // change nothing, so it runs only on a change.
+    auto inputs_at = [&](double t) {
+        double F = 0, M = 0;
         for (const Pulse& p : options.pulses)
             if (t >= p.start - 1e-12 && t < p.start + p.duration - 1e-12) {
-                vF += p.force;
-                vM += p.moment;
+                F += p.force;
+                M += p.moment;
             }
-        if (has_command) v["command"] = options.command.evaluate(t);
-        return v;
+        const double c = vC ? options.command.evaluate(t) : 0.0;
+        const bool changed = F != vF || M != vM || (vC && c != *vC);
+        vF = F;
+        vM = M;
+        if (vC) *vC = c;
+        return changed;
     };
     try {
         double t = 0;
         long k = 0;
         while (t < options.t_end) {
-            sim.set_inputs(inputs_at(t));
+            if (inputs_at(t)) sim.set_inputs(v);
             double next = options.t_end;
             const auto it = breaks.upper_bound(t * (1 + 1e-14) + 1e-14);
             if (it != breaks.end()) next = std::min(next, *it);
@@ -487,16 +539,18 @@ SimResult simulate(const AeroelasticModel& model, const SimOptions& options) {
                 k = next_index(t, dt_cmd);
                 next = std::min(next, k * dt_cmd);
             }
-            sim.advance_to(next);
+            sim.run_to(next);
             t = sim.time();
         }
     } catch (const NumericalError& e) {
-        SimResult r = sim.history();
+        sim.add_wall_time(wall0);
+        SimResult r = sim.take_history();
         r.completed = false;
         r.message = e.what();
         return r;
     }
-    return sim.history();
+    sim.add_wall_time(wall0);
+    return sim.take_history();
 }
 
 }  // namespace ase::sim

@@ -6,9 +6,9 @@
 // k_αθ (α − θ) replaced by the freeplay contact law of spec 04 §4.2. Between contact
 // events the loop is linear (one mode per contact state and torque-saturation state),
 // so two independent integrators apply:
-//   - Integrator::Cvode: SUNDIALS CVODE, BDF + Newton + dense solver, analytic Jacobian
-//     of the active mode, root functions for every mode change, reinitialised at events,
-//     controller samples and input discontinuities;
+//   - Integrator::Cvode: SUNDIALS CVODE, BDF + Newton with the exact Newton matrix
+//     I − γ A of the active mode (factored by the integrator), root functions for every
+//     mode change, reinitialised at events, controller samples and input discontinuities;
 //   - Integrator::Exact: exact matrix-exponential stepping (ZOH of the piecewise-constant
 //     inputs) with events located inside the step on the exact solution.
 // Units are SI; angles in rad. Nothing here depends on Python.
@@ -138,12 +138,17 @@ struct ContactEvent {
 std::string mode_name(int mode);
 
 struct SimStats {
+    // CVODE, summed over reinitialisations (steps: also the exact path's propagations);
+    // jac_evals counts factorisations of the Newton matrix I − γ A (A, the Jacobian of
+    // the active mode, is exact and built once per mode).
     long steps = 0, rhs_evals = 0, jac_evals = 0, error_test_failures = 0,
-         convergence_failures = 0;  // CVODE (summed over reinitialisations)
+         convergence_failures = 0;
     long reinits = 0;        // CVODE reinitialisations
     long events = 0;         // contact/saturation mode changes
     long samples = 0;        // controller sample instants
-    long matrix_exponentials = 0;  // exact path
+    // Exact path: one per mode and recurring step length, and one per flow over an odd
+    // length at an event with ‖A‖₁ |s| > 4 (shorter ones use the Taylor series).
+    long matrix_exponentials = 0;
     double wall_seconds = 0;
 };
 
