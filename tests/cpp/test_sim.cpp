@@ -265,6 +265,48 @@ TEST(SimOpenLoop, StatsAndOutputRate) {
     for (std::size_t i = 0; i < r.exact.t.size(); ++i) ASSERT_NEAR(r.exact.t[i], i / 2500.0, 1e-12);
 }
 
+// Contacts that start and end within one exact-path step (the step is the output
+// interval, here 0.1 s): after a 0.35 N m pulse the gap grazes +δ for 19 ms with both ends
+// of the step in free play (the guard is crossed only around its interior maximum), after
+// 0.5 N m a 72 ms contact with −δ starts and ends within the rest of one step. Against the
+// 2500 Hz run of the same problem: both locate the same events on the same exact
+// trajectory, to the 1e-13 s location tolerance plus the rounding of the different step
+// sequences (measured below 3e-12 s and 3e-11 of the pitch scale); a missed contact
+// changes the event list and moves the pitch history by 4e-3 (0.35 N m) to 4 (0.5 N m)
+// of its scale.
+TEST(SimOpenLoop, ExactPathFindsContactsWithinOneStep) {
+    for (double moment : {0.35, 0.5}) {
+        const SimOptions fine_options = ae_options(Integrator::Exact, 0.2, 2.0, moment);
+        SimOptions coarse_options = fine_options;
+        coarse_options.output_rate = 10;
+        const SimResult fine = ase::sim::simulate(model1(), fine_options);
+        const SimResult coarse = ase::sim::simulate(model1(), coarse_options);
+        ASSERT_TRUE(fine.completed && coarse.completed) << fine.message << coarse.message;
+        // The case exists: some contact of the reference begins and ends in one coarse step.
+        int within_step = 0;
+        for (std::size_t i = 0; i + 1 < fine.events.size(); ++i)
+            if (fine.events[i].from == 0 &&
+                std::floor(fine.events[i].t * 10) == std::floor(fine.events[i + 1].t * 10))
+                ++within_step;
+        EXPECT_GE(within_step, 1) << moment;
+        ASSERT_EQ(coarse.events.size(), fine.events.size()) << moment;
+        for (std::size_t i = 0; i < fine.events.size(); ++i) {
+            EXPECT_EQ(coarse.events[i].from, fine.events[i].from) << i;
+            EXPECT_EQ(coarse.events[i].to, fine.events[i].to) << i;
+            EXPECT_NEAR(coarse.events[i].t, fine.events[i].t, 1e-9) << "event " << i;
+        }
+        ASSERT_EQ(coarse.t.size(), 21u);
+        const double scale = max_abs(fine.alpha), hscale = max_abs(fine.h);
+        for (std::size_t j = 0; j < coarse.t.size(); ++j) {
+            const std::size_t k = 250 * j;  // the same time on the 2500 Hz grid
+            ASSERT_NEAR(coarse.t[j], fine.t[k], 1e-12);
+            EXPECT_EQ(coarse.mode[j], fine.mode[k]) << coarse.t[j];
+            EXPECT_NEAR(coarse.alpha[j], fine.alpha[k], 1e-9 * scale) << coarse.t[j];
+            EXPECT_NEAR(coarse.h[j], fine.h[k], 1e-9 * hscale) << coarse.t[j];
+        }
+    }
+}
+
 // Released from an initial pitch outside the dead zone (options.x0): the first output
 // is the initial state and both integrators agree through the contact events.
 TEST(SimOpenLoop, InitialConditionRelease) {

@@ -1,6 +1,7 @@
 // Exact discretisation of the piecewise-linear loop: per mode, the matrix exponential of
 // the system augmented with its held inputs; guards located inside the step on the exact
-// trajectory (Newton on the guard value, which is analytic in τ).
+// trajectory (Newton on the guard value, which is analytic in τ), including a guard crossed
+// and re-crossed within one step (a contact shorter than the step).
 #include <unsupported/Eigen/MatrixFunctions>
 
 #include <cmath>
@@ -58,16 +59,20 @@ private:
     struct ModeData {
         ModeSystem sys;
         std::vector<Guard> guards;
-        std::vector<Eigen::RowVectorXd> guard_rates;  // c A of each guard: d(c z)/dt = c ż
-        double norm = 0;                              // ‖A‖₁
-        std::map<long long, Propagator> cache;        // by step length (1e-13 s resolution)
+        std::vector<Eigen::RowVectorXd> guard_rates;   // c A of each guard: d(c z)/dt = c ż
+        std::vector<Eigen::RowVectorXd> guard_accels;  // c A²: d²(c z)/dt² = c A ż
+        double norm = 0;                               // ‖A‖₁
+        std::map<long long, Propagator> cache;         // by step length (1e-13 s resolution)
     };
 
     ModeData& mode_data(int id) {
         auto it = modes_.find(id);
         if (it == modes_.end()) {
-            ModeData d{sys_.mode(id), sys_.guards(id), {}, 0, {}};
-            for (const Guard& g : d.guards) d.guard_rates.emplace_back(g.c * d.sys.A);
+            ModeData d{sys_.mode(id), sys_.guards(id), {}, {}, 0, {}};
+            for (const Guard& g : d.guards) {
+                d.guard_rates.emplace_back(g.c * d.sys.A);
+                d.guard_accels.emplace_back(d.guard_rates.back() * d.sys.A);
+            }
             d.norm = d.sys.A.cwiseAbs().colwise().sum().maxCoeff();
             it = modes_.emplace(id, std::move(d)).first;
         }
@@ -146,15 +151,35 @@ private:
             }
             ++stats.steps;
             // Earliest guard crossing in (t, t_end]: strictly on the "before" side at the
-            // start, on or past zero at the end.
+            // start, on or past zero at the end, or at an interior maximum (a contact that
+            // starts and ends within the step).
             double tau_min = INFINITY;
             int target = mode;
             for (std::size_t i = 0; i < d.guards.size(); ++i) {
                 const Guard& g = d.guards[i];
                 const double v0 = g.direction * g.value(z, u);
+                // Exactly on zero only at an event onto this guard's surface (the guard
+                // leaving a mode is the negative of the one entering it): leaving zero
+                // backwards it is on the "before" side, and the contact may end within
+                // the rest of the step.
+                if (!(v0 < 0 || (v0 == 0 && rate(d, i, z) < 0))) continue;
                 const double v1 = g.direction * g.value(z1_, u);
-                if (!(v0 < 0 && v1 >= 0)) continue;
-                const double tau = locate(d, i, z, u, h, v0, v1, stats);
+                double tau;
+                if (v1 >= 0) {
+                    tau = locate(d, i, z, z1_, u, h, v0, v1, stats);
+                } else {
+                    // Rising towards zero at the start and falling at the end: the guard
+                    // has a maximum inside the step. A step without one costs only the
+                    // rates (dot products), no flow.
+                    const double r0 = rate(d, i, z);
+                    if (!(r0 > 0)) continue;
+                    const double r1 = rate(d, i, z1_);
+                    if (!(r1 < 0)) continue;
+                    const double s_hi = crossed_before_peak(d, i, z, u, h, v0, v1, r0, r1, stats);
+                    if (!(s_hi < INFINITY)) continue;
+                    tau = locate(d, i, z, z_peak_, u, s_hi, v0, g.direction * g.value(z_peak_, u),
+                                 stats);
+                }
                 if (tau < tau_min) {
                     tau_min = tau;
                     target = g.target;
@@ -179,25 +204,75 @@ private:
         }
     }
 
-    // Root of guard i on the exact trajectory in (0, h] from z (z1_ = the state at h);
+    // Rate of change of guard i (signed by its direction) at x: c (A x + b).
+    double rate(const ModeData& d, std::size_t i, const Eigen::VectorXd& x) const {
+        return d.guards[i].direction * (d.guard_rates[i].dot(x) + d.guards[i].c.dot(b_));
+    }
+
+    // Guard i, below zero at both ends of the step (values f0, f1) with rates r0 > 0 > r1,
+    // has a maximum inside; if the maximum is on or past zero the guard crosses before it.
+    // Finds it on the exact trajectory by safeguarded Newton on the rate (its derivative
+    // c A (A x + b) is exact too), first trial the maximum of the cubic Hermite interpolant,
+    // bisection of the rate's sign change as the fallback. Returns the first trial time at
+    // which the guard is on or past zero (a crossing lies between 0 and it), the state
+    // there in z_peak_, or +∞ if the maximum stays below zero. A step with several maxima of one
+    // guard (the rate changing sign three or more times) may lose a crossing at another.
+    double crossed_before_peak(const ModeData& d, std::size_t i, const Eigen::VectorXd& z,
+                               const Eigen::VectorXd& u, double h, double f0, double f1,
+                               double r0, double r1, SimStats& stats) {
+        const Guard& g = d.guards[i];
+        const double accel0 = g.direction * d.guard_rates[i].dot(b_);
+        auto accel = [&](const Eigen::VectorXd& x) {
+            return g.direction * d.guard_accels[i].dot(x) + accel0;
+        };
+        double lo = 0, hi = h;
+        z_lo_ = z;
+        z_hi_ = z1_;
+        const double tol = 1e-13 * std::max(1.0, h);
+        double tau = hermite_peak(f0, f1, r0 * h, r1 * h) * h;
+        for (int it = 0; it < 100 && hi - lo > tol; ++it) {
+            if (!(tau > lo && tau < hi) || it >= 12) tau = 0.5 * (lo + hi);
+            if (tau - lo <= hi - tau)
+                flow(d, z_lo_, u, tau - lo, z_t_, stats);
+            else
+                flow(d, z_hi_, u, tau - hi, z_t_, stats);
+            if (g.direction * g.value(z_t_, u) >= 0) {
+                z_peak_ = z_t_;
+                return tau;
+            }
+            const double rt = rate(d, i, z_t_);
+            if (rt == 0) break;
+            if (rt > 0) {
+                lo = tau;
+                z_lo_ = z_t_;
+            } else {
+                hi = tau;
+                z_hi_ = z_t_;
+            }
+            const double step = -rt / accel(z_t_);
+            // Within rounding of the maximum, which is below zero: no crossing.
+            if (std::isfinite(step) && std::abs(step) < 0.5 * tol) break;
+            tau = std::isfinite(step) ? tau + step : 0.5 * (lo + hi);
+        }
+        return INFINITY;
+    }
+
+    // Root of guard i on the exact trajectory in (0, h] from z (z_end = the state at h);
     // returns the right end of the final bracket (the guard has crossed there), the state
     // at it in z_hi_. The first trial is the root of the cubic Hermite interpolant of the
     // guard value (values and slopes at both ends, exact), then safeguarded Newton on the
     // exact trajectory (the slope along it is c (A z + b)); bisection takes over if Newton
     // leaves the bracket or stalls. Each trial state flows from the nearer bracket end.
     double locate(const ModeData& d, std::size_t i, const Eigen::VectorXd& z,
-                  const Eigen::VectorXd& u, double h, double f_lo, double f_hi, SimStats& stats) {
+                  const Eigen::VectorXd& z_end, const Eigen::VectorXd& u, double h, double f_lo,
+                  double f_hi, SimStats& stats) {
         const Guard& g = d.guards[i];
         const double dir = g.direction;
-        const double rate0 = g.c.dot(b_);
-        auto slope = [&](const Eigen::VectorXd& x) {
-            return dir * (d.guard_rates[i].dot(x) + rate0);
-        };
         double lo = 0, hi = h;
         z_lo_ = z;
-        z_hi_ = z1_;
+        z_hi_ = z_end;
         const double tol = 1e-13 * std::max(1.0, h);
-        double tau = hermite_root(f_lo, f_hi, slope(z) * h, slope(z_hi_) * h) * h;
+        double tau = hermite_root(f_lo, f_hi, rate(d, i, z) * h, rate(d, i, z_hi_) * h) * h;
         for (int it = 0; it < 100 && hi - lo > tol; ++it) {
             if (!(tau > lo && tau < hi) || it >= 12) tau = 0.5 * (lo + hi);
             if (tau - lo <= hi - tau)
@@ -214,7 +289,7 @@ private:
                 z_lo_ = z_t_;
             }
             if (hi - lo <= tol) break;
-            const double step = -ft / slope(z_t_);
+            const double step = -ft / rate(d, i, z_t_);
             if (std::isfinite(step) && std::abs(step) < 0.5 * tol) {
                 if (ft >= 0) break;               // converged on the crossed side
                 tau = std::min(tau + tol, hi);    // close the bracket just past the root
@@ -225,8 +300,9 @@ private:
         return hi;
     }
 
-    // Root in (0, 1) of the cubic Hermite interpolant with p(0) = f0 < 0 <= p(1) = f1 and
-    // end slopes d0, d1 (per unit s); bisection on the polynomial (cheap, no matrices).
+    // Root in (0, 1) of the cubic Hermite interpolant with p(0) = f0 < 0 <= p(1) = f1 (or
+    // f0 = 0 and d0 < 0) and end slopes d0, d1 (per unit s); bisection on the polynomial
+    // (cheap, no matrices).
     static double hermite_root(double f0, double f1, double d0, double d1) {
         auto p = [&](double s) {
             const double s2 = s * s, s3 = s2 * s;
@@ -242,11 +318,27 @@ private:
         return 0.5 * (a + b);
     }
 
+    // Maximum in (0, 1) of the cubic Hermite interpolant as in hermite_root, with end
+    // slopes d0 > 0 > d1: bisection on its derivative.
+    static double hermite_peak(double f0, double f1, double d0, double d1) {
+        auto dp = [&](double s) {
+            const double s2 = s * s;
+            return (6 * s2 - 6 * s) * (f0 - f1) + (3 * s2 - 4 * s + 1) * d0 + (3 * s2 - 2 * s) * d1;
+        };
+        double a = 0, b = 1;
+        for (int i = 0; i < 60; ++i) {
+            const double m = 0.5 * (a + b);
+            (dp(m) > 0 ? a : b) = m;
+        }
+        return 0.5 * (a + b);
+    }
+
     const FreeplaySystem& sys_;
     std::map<int, ModeData> modes_;
     // Work vectors (no allocation per step): the step's end state, the event state, the
-    // bracket and trial states of locate, the mode's forcing, Taylor terms.
-    Eigen::VectorXd z1_, z_event_, z_lo_, z_hi_, z_t_, b_, term_, next_;
+    // bracket and trial states of locate and crossed_before_peak, the crossed state found
+    // by the latter, the mode's forcing, Taylor terms.
+    Eigen::VectorXd z1_, z_event_, z_lo_, z_hi_, z_t_, z_peak_, b_, term_, next_;
 };
 
 }  // namespace
