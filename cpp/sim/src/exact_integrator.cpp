@@ -204,6 +204,16 @@ private:
         }
     }
 
+    // z_t_ = the state at tau inside the bracket [lo, hi], flowed from the nearer end
+    // (z_lo_ or z_hi_; a backward flow is as exact as a forward one).
+    void flow_from_nearer(const ModeData& d, const Eigen::VectorXd& u, double lo, double hi,
+                          double tau, SimStats& stats) {
+        if (tau - lo <= hi - tau)
+            flow(d, z_lo_, u, tau - lo, z_t_, stats);
+        else
+            flow(d, z_hi_, u, tau - hi, z_t_, stats);
+    }
+
     // Rate of change of guard i (signed by its direction) at x: c (A x + b).
     double rate(const ModeData& d, std::size_t i, const Eigen::VectorXd& x) const {
         return d.guards[i].direction * (d.guard_rates[i].dot(x) + d.guards[i].c.dot(b_));
@@ -232,10 +242,7 @@ private:
         double tau = hermite_peak(f0, f1, r0 * h, r1 * h) * h;
         for (int it = 0; it < 100 && hi - lo > tol; ++it) {
             if (!(tau > lo && tau < hi) || it >= 12) tau = 0.5 * (lo + hi);
-            if (tau - lo <= hi - tau)
-                flow(d, z_lo_, u, tau - lo, z_t_, stats);
-            else
-                flow(d, z_hi_, u, tau - hi, z_t_, stats);
+            flow_from_nearer(d, u, lo, hi, tau, stats);
             if (g.direction * g.value(z_t_, u) >= 0) {
                 z_peak_ = z_t_;
                 return tau;
@@ -275,10 +282,7 @@ private:
         double tau = hermite_root(f_lo, f_hi, rate(d, i, z) * h, rate(d, i, z_hi_) * h) * h;
         for (int it = 0; it < 100 && hi - lo > tol; ++it) {
             if (!(tau > lo && tau < hi) || it >= 12) tau = 0.5 * (lo + hi);
-            if (tau - lo <= hi - tau)
-                flow(d, z_lo_, u, tau - lo, z_t_, stats);
-            else
-                flow(d, z_hi_, u, tau - hi, z_t_, stats);
+            flow_from_nearer(d, u, lo, hi, tau, stats);
             const double ft = dir * g.value(z_t_, u);
             if (ft >= 0) {
                 hi = tau;
