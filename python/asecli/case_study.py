@@ -254,8 +254,14 @@ def _flight_point_runs(path, case, K, grid: Grid) -> dict:
 
     import numpy as np
 
+    loaded = {}
+
     def at(M, h):
-        return load_case(path, {"design.altitude_m": float(h), "design.mach": float(M)})
+        # the step and LCO lists share points: build each flight point's plant once
+        if (M, h) not in loaded:
+            loaded[(M, h)] = load_case(path, {"design.altitude_m": float(h),
+                                              "design.mach": float(M)})
+        return loaded[(M, h)]
 
     def point(c, M, h):
         A = controller_loop(c.model, K, c.design.speed, c.design.q).closed_a(0.0)
