@@ -6,15 +6,9 @@ import json
 import shutil
 from pathlib import Path
 
-from .report import write_report
+from .report import cell as fmt, write_report
 
-__all__ = ["write_case_report", "fmt", "reference_rows", "stage_note"]
-
-
-def fmt(x, spec=".1f"):
-    if x is None:
-        return "–"
-    return format(x, spec) if isinstance(x, (int, float)) and not isinstance(x, bool) else str(x)
+__all__ = ["write_case_report", "reference_rows", "stage_note"]
 
 
 def write_case_report(out: Path, case, summary: dict, analysis: dict, sim: dict,

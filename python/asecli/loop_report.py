@@ -15,7 +15,7 @@ from . import analysis as an
 from .cases import Case
 from .controller import Controller
 from .flutter import envelope, flutter
-from .report import write_report
+from .report import cell as fmt, write_report
 
 __all__ = ["analyze", "compute", "render", "default_q_range", "loop_checks"]
 
@@ -280,18 +280,15 @@ def _sim_rows(sim):
             "A(α−θ) [deg] | f [Hz] |", "|---|---|---|---|---|---|---|---|"]
     for r in sim["runs"]:
         st, lc = r["step"] or {}, r["lco"] or {}
-        rows.append(f"| {r['q']:.1f} | {_fmt(st.get('rise_time_s'), '.4f')} | "
-                    f"{_fmt(st.get('settling_time_s'), '.3f')} | "
-                    f"{_fmt(st.get('overshoot_pct'), '.2f')} | "
-                    f"{_fmt(st.get('ess_mean_deg'), '.4f')} | {lc.get('status', '–')} | "
-                    f"{_fmt(lc.get('amplitude_deg'), '.4f')} | {_fmt(lc.get('frequency_hz'), '.3f')} |")
+        rows.append(f"| {r['q']:.1f} | {fmt(st.get('rise_time_s'), '.4f')} | "
+                    f"{fmt(st.get('settling_time_s'), '.3f')} | "
+                    f"{fmt(st.get('overshoot_pct'), '.2f')} | "
+                    f"{fmt(st.get('ess_mean_deg'), '.4f')} | {lc.get('status', '–')} | "
+                    f"{fmt(lc.get('amplitude_deg'), '.4f')} | {fmt(lc.get('frequency_hz'), '.3f')} |")
     if sim["skipped_q"]:
         rows += ["", f"Not run (outside the stable range): q = {sim['skipped_q']} Pa."]
     return rows
 
-
-def _fmt(x, spec=".1f"):
-    return "–" if x is None else format(x, spec)
 
 
 def figures(out: Path, result: dict) -> list:
@@ -337,30 +334,30 @@ def sections(case: Case, controller: Controller, s: dict) -> list:
         f"U = {s['speed']:.3f} m/s, q0 = {s['q0']:.1f} Pa.", "",
         "## Instability limits (absolute q, design airspeed)", "",
         "| | q upper [Pa] | f upper [Hz] | q lower [Pa] | f lower [Hz] |", "|---|---|---|---|---|",
-        f"| μ-method, closed loop | {_fmt(s['q_upper'])} | {_fmt(s['f_upper_hz'], '.3f')} | "
-        f"{_fmt(s['q_lower'])} | {_fmt(s['f_lower_hz'], '.3f')} |",
-        f"| p-method (plant rebuilt), closed loop | {_fmt(s['p_method']['q_upper'])} | "
-        f"{_fmt(s['p_method']['f_upper_hz'], '.3f')} | {_fmt(s['p_method']['q_lower'])} | "
-        f"{_fmt(s['p_method']['f_lower_hz'], '.3f')} |",
-        f"| real-μ frequency sweep (no q scan; range unbounded) | {_fmt(s['real_mu']['q_upper'])} | "
-        f"{_fmt(s['real_mu']['f_upper_hz'], '.3f')} | {_fmt(s['real_mu']['q_lower'])} | "
-        f"{_fmt(s['real_mu']['f_lower_hz'], '.3f')} |",
-        f"| μ-method, open loop (AE model) | {_fmt(s['open_loop']['q_upper'])} | "
-        f"{_fmt(s['open_loop']['f_upper_hz'], '.3f')} | – | – |", "",
+        f"| μ-method, closed loop | {fmt(s['q_upper'])} | {fmt(s['f_upper_hz'], '.3f')} | "
+        f"{fmt(s['q_lower'])} | {fmt(s['f_lower_hz'], '.3f')} |",
+        f"| p-method (plant rebuilt), closed loop | {fmt(s['p_method']['q_upper'])} | "
+        f"{fmt(s['p_method']['f_upper_hz'], '.3f')} | {fmt(s['p_method']['q_lower'])} | "
+        f"{fmt(s['p_method']['f_lower_hz'], '.3f')} |",
+        f"| real-μ frequency sweep (no q scan; range unbounded) | {fmt(s['real_mu']['q_upper'])} | "
+        f"{fmt(s['real_mu']['f_upper_hz'], '.3f')} | {fmt(s['real_mu']['q_lower'])} | "
+        f"{fmt(s['real_mu']['f_lower_hz'], '.3f')} |",
+        f"| μ-method, open loop (AE model) | {fmt(s['open_loop']['q_upper'])} | "
+        f"{fmt(s['open_loop']['f_upper_hz'], '.3f')} | – | – |", "",
         f"Searched q range: {s['q_range'][0]:g} … {s['q_range'][1]:g} Pa; q < 0 is the "
         "mathematical continuation (negative density)"
         + (" (the design point itself is unstable)" if s["unstable_at_design"] else "") + ".", "",
         "## Command → pitch bandwidth", "",
         "| q [Pa] | stable | DC gain | −3 dB [Hz] | 90° lag [Hz] |", "|---|---|---|---|---|",
-        *(f"| {r['q']:.1f} | {r['stable']} | {_fmt(r['dc_gain'], '.4f')} | "
-          f"{_fmt(r['bandwidth_hz'], '.3f')} | {_fmt(r['phase90_hz'], '.3f')} |"
+        *(f"| {r['q']:.1f} | {r['stable']} | {fmt(r['dc_gain'], '.4f')} | "
+          f"{fmt(r['bandwidth_hz'], '.3f')} | {fmt(r['phase90_hz'], '.3f')} |"
           for r in s["bandwidth_hz"]), "",
         "## Independent checks", "",
         "| check | value |", "|---|---|",
         f"| weighted loop stable | {c['weighted_loop_stable']} |",
-        f"| weighted norm in the controller file | {_fmt(c['weighted_norm_stated'], '.6g')} |",
+        f"| weighted norm in the controller file | {fmt(c['weighted_norm_stated'], '.6g')} |",
         f"| weighted norm recomputed ({c['recomputed_by']}) | "
-        f"{_fmt(c['weighted_norm_recomputed'], '.6g')} |",
+        f"{fmt(c['weighted_norm_recomputed'], '.6g')} |",
         f"| δq closure vs rebuilt plant, max rel. diff of A | {c['lft_closure_max_rel_diff']:.2e} |",
         "", "## Describing-function LCO (freeplay in the transmission)", "",
         "| q [Pa] | stable LCO k_eq [N m/rad] | f [Hz] | "

@@ -21,7 +21,7 @@ from .flutter import flutter
 from .matchpoint import mach_envelope, matchpoint
 from .model import Model, load_model
 from .progress import ProgressBar
-from .report import write_report
+from .report import cell as fmt, write_report
 
 ENVELOPE_ALTITUDES = np.arange(-30000.0, 40001.0, 2500.0)
 REDUCED_TERMS = (2, 3, 4)
@@ -137,9 +137,6 @@ def _supersonic(model: Model, mach: float) -> dict:
             "piston_warnings": piston.warnings}
 
 
-def _fmt(x, spec=".1f"):
-    return "—" if x is None else format(x, spec)
-
 
 def run_mach_study(model_path, machs, out_dir, quiet=False) -> Path:
     from .plots import plot_indicial, plot_mach_envelope
@@ -201,8 +198,8 @@ def _markdown(s) -> list:
         mp = e["match"]
         it = mp["iteration"]["altitude"] if mp["iteration"] else None
         md.append(f"| {e['mach']:g} | {e['aero']['description']} | {e['lags']} | "
-                  f"{_fmt(mp['altitude'])} | {_fmt(it)} | {_fmt(mp['speed'], '.2f')} | "
-                  f"{_fmt(mp['q'], '.0f')} | {_fmt(mp['frequency_hz'], '.3f')} | "
+                  f"{fmt(mp['altitude'])} | {fmt(it)} | {fmt(mp['speed'], '.2f')} | "
+                  f"{fmt(mp['q'], '.0f')} | {fmt(mp['frequency_hz'], '.3f')} | "
                   f"{mp['mode'] or '—'} |")
     md += ["", "## State space (μ-method) against exact frequency-domain aerodynamics (p-k)",
            "", "First flutter q from vacuum at U = M a(h) of the model's altitude.", "",
@@ -211,10 +208,10 @@ def _markdown(s) -> list:
     for e in s["machs"]:
         c = e["mu_vs_pk"]
         mu, pk = c["mu"] or {}, c["pk"] or {}
-        md.append(f"| {e['mach']:g} | {c['speed']:.2f} | {_fmt(mu.get('q'), '.0f')} | "
-                  f"{_fmt(mu.get('frequency_hz'), '.3f')} | {_fmt(pk.get('q'), '.0f')} | "
-                  f"{_fmt(pk.get('frequency_hz'), '.3f')} | "
-                  f"{_fmt(c['relative_difference'], '.2%')} |")
+        md.append(f"| {e['mach']:g} | {c['speed']:.2f} | {fmt(mu.get('q'), '.0f')} | "
+                  f"{fmt(mu.get('frequency_hz'), '.3f')} | {fmt(pk.get('q'), '.0f')} | "
+                  f"{fmt(pk.get('frequency_hz'), '.3f')} | "
+                  f"{fmt(c['relative_difference'], '.2%')} |")
     red = [e for e in s["machs"] if "reduction" in e]
     if red:
         md += ["", "## Effect of the exponential reduction", "",
@@ -231,8 +228,8 @@ def _markdown(s) -> list:
                 res = " / ".join(f"{r['residuals'][k]:.2e}" for k in ("phi_cM", "phi_cq", "phi_cMq")
                                  ) if r["residuals"] else "—"
                 md.append(f"| {e['mach']:g} | {r['realisation']} | {r['lags']} | {res} | "
-                          f"{_fmt(r['q_flutter'], '.0f')} | {_fmt(r['frequency_hz'], '.3f')} | "
-                          f"{_fmt(r['match_altitude'])} |")
+                          f"{fmt(r['q_flutter'], '.0f')} | {fmt(r['frequency_hz'], '.3f')} | "
+                          f"{fmt(r['match_altitude'])} |")
     if "m4_correction" in s:
         md += ["", "## The M 0.5 φ'_cMq row (Table M-4)", "",
                "The published row fails piston theory at s = 0 (−1/(24πM) = −0.0265); the "
@@ -240,8 +237,8 @@ def _markdown(s) -> list:
                "| row | φ_cMq(0) (EA) | q_f [Pa] | f [Hz] | match altitude [m] |",
                "|---|---|---|---|---|"]
         for r in s["m4_correction"]:
-            md.append(f"| {r['row']} | {r['phi_cMq_initial']:.4f} | {_fmt(r['q_flutter'], '.0f')} "
-                      f"| {_fmt(r['frequency_hz'], '.3f')} | {_fmt(r['match_altitude'])} |")
+            md.append(f"| {r['row']} | {r['phi_cMq_initial']:.4f} | {fmt(r['q_flutter'], '.0f')} "
+                      f"| {fmt(r['frequency_hz'], '.3f')} | {fmt(r['match_altitude'])} |")
     sup = [e["supersonic"] for e in s["machs"] if "supersonic" in e]
     if sup:
         md += ["", "## Supersonic: pitch damping and piston theory", "",
@@ -251,8 +248,8 @@ def _markdown(s) -> list:
                "q_f piston [Pa] (mode) |", "|---|---|---|---|---|"]
         for x in sup:
             md.append(f"| {x['mach']:g} | {x['pitch_damping_exact']:+.3f} | "
-                      f"{x['pitch_damping_fit']:+.3f} | {_fmt(x['q_flutter_linear_theory'], '.0f')}"
-                      f" ({x['mode_linear_theory'] or '—'}) | {_fmt(x['q_flutter_piston'], '.0f')}"
+                      f"{x['pitch_damping_fit']:+.3f} | {fmt(x['q_flutter_linear_theory'], '.0f')}"
+                      f" ({x['mode_linear_theory'] or '—'}) | {fmt(x['q_flutter_piston'], '.0f')}"
                       f" ({x['mode_piston'] or '—'}) |")
     warnings = sorted({w for e in s["machs"] for w in e["aero"]["warnings"]})
     if warnings:

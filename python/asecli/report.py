@@ -5,7 +5,15 @@ import html
 from pathlib import Path
 from typing import Iterable, Sequence, Tuple
 
-__all__ = ["write_report", "markdown_to_html"]
+__all__ = ["write_report", "markdown_to_html", "cell"]
+
+
+def cell(x, spec=".1f") -> str:
+    """A table cell: "–" for a missing value, numbers formatted with ``spec``, anything
+    else (booleans, text) as it prints."""
+    if x is None:
+        return "–"
+    return format(x, spec) if isinstance(x, (int, float)) and not isinstance(x, bool) else str(x)
 
 
 def write_report(out: Path, title: str, lines: Sequence[str],

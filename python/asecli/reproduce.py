@@ -11,11 +11,11 @@ import time
 from pathlib import Path
 from typing import Optional, Sequence
 
-from .case_report import fmt, reference_rows, stage_note
+from .case_report import reference_rows, stage_note
 from .case_study import FULL, Grid, run_case, worker_pool
 from .cache import StageCache
 from .errors import InvalidInput, NumericalError
-from .report import write_report
+from .report import cell as fmt, write_report
 
 __all__ = ["reproduce", "ALL_CASES"]
 
