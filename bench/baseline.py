@@ -439,6 +439,103 @@ def match_point(params, phi, mach, h_start, h_lo=-35000.0, h_hi=40000.0, tol_h=1
 
 
 # ----------------------------------------------------------------------------
+# Closed-loop instability limits (cl_limits): the Python implementation of
+# asecli.analysis before the searches moved into the engine (issue 12), kept here as
+# it was: the loop built by signal names at every evaluation from Python, numpy
+# eigenvalues, scan + bisection; the mu-method and real-mu routes call the engine's
+# searches directly, as that implementation did.
+# ----------------------------------------------------------------------------
+CL_SCAN_POINTS = 400
+CL_REAL_MU_OMEGAS = np.concatenate([[0.0], np.logspace(-2, 4, 6000)])
+CL_REAL_MU_MAX_DQ = 1e9
+CL_MEASUREMENTS = [("alpha_meas", "alpha_meas")]
+CL_CONTROLS = [("u", "current")]
+
+
+def cl_core_ss(core, K):
+    """The controller (a python-control StateSpace with labels) as an engine StateSpace."""
+    return core.StateSpace(np.asarray(K.A, float), np.asarray(K.B, float),
+                           np.asarray(K.C, float), np.asarray(K.D, float),
+                           list(K.state_labels), list(K.input_labels), list(K.output_labels))
+
+
+def cl_loop(core, engine, Kc, speed, q):
+    plant = core.ase_plant(engine, float(speed), float(q))
+    return core.close_loop(plant, cl_core_ss(core, Kc), CL_MEASUREMENTS, CL_CONTROLS)
+
+
+def cl_sign_changes(f, xs, tolerance, first_only=False):
+    out = []
+    prev_x, prev = xs[0], f(xs[0])
+    for x in xs[1:]:
+        cur = f(x)
+        if (cur >= 0) != (prev >= 0):
+            a, b = prev_x, x
+            while abs(b - a) > tolerance:
+                m = 0.5 * (a + b)
+                if (f(m) >= 0) == (prev >= 0):
+                    a = m
+                else:
+                    b = m
+            out.append((0.5 * (a + b), prev))
+            if first_only:
+                break
+        prev_x, prev = x, cur
+    return out
+
+
+def cl_mu_limits(core, engine, Kc, speed, q0, lo, hi, tolerance=0.01):
+    """mu-method on the loop's dq LFT, 400 scan points per side: (upper, lower) as
+    (q, f_hz) or None, and whether q0 is unstable."""
+    opts = core.SearchOptions()
+    opts.tolerance = tolerance
+    opts.scan_points = CL_SCAN_POINTS
+    r = core.mu_search(cl_loop(core, engine, Kc, speed, q0), lo, hi, opts)
+    lim = lambda c: None if c is None else (c.q, c.frequency_hz)  # noqa: E731
+    return lim(r.upper), lim(r.lower), r.unstable_at_start
+
+
+def cl_rebuilt_limits(core, engine, Kc, speed, q0, lo, hi, tolerance=0.01):
+    """p-method: the loop rebuilt at every q, numpy eigenvalues, 400-step scan per side
+    and bisection to tolerance [Pa]."""
+    def abscissa(q):
+        A = np.asarray(cl_loop(core, engine, Kc, speed, q).closed_a(0.0))
+        return float(np.max(np.linalg.eigvals(A).real))
+
+    def first_crossing(end):
+        hit = cl_sign_changes(abscissa, np.linspace(q0, end, CL_SCAN_POINTS + 1), tolerance,
+                              first_only=True)
+        if not hit:
+            return None
+        qc = float(hit[0][0])
+        eig = np.linalg.eigvals(np.asarray(cl_loop(core, engine, Kc, speed, qc).closed_a(0.0)))
+        return qc, abs(eig[np.argmax(eig.real)].imag) / (2 * math.pi)
+
+    unstable = abscissa(q0) >= 0
+    upper = first_crossing(hi) if hi > q0 else None
+    lower = first_crossing(lo) if lo < q0 else None
+    return upper, lower, unstable
+
+
+def cl_real_mu_limits(core, engine, Kc, speed, q0):
+    """Real-mu frequency sweep on the loop's dq channel, each sign: (q, f_hz) or None."""
+    lft = cl_loop(core, engine, Kc, speed, q0)
+    out = []
+    for sign in (1, -1):
+        peak = core.real_mu_sweep(lft, sign, CL_REAL_MU_OMEGAS.tolist())
+        out.append(None if peak is None or abs(peak.delta_q) > CL_REAL_MU_MAX_DQ
+                   else (q0 + peak.delta_q, peak.omega / (2 * math.pi)))
+    return tuple(out)
+
+
+def cl_limits(core, engine, Kc, speed, q0, lo, hi):
+    """The three routes of the closed-loop limits, as loop_report ran them."""
+    return {"mu": cl_mu_limits(core, engine, Kc, speed, q0, lo, hi),
+            "p": cl_rebuilt_limits(core, engine, Kc, speed, q0, lo, hi),
+            "real_mu": cl_real_mu_limits(core, engine, Kc, speed, q0)}
+
+
+# ----------------------------------------------------------------------------
 # Sanity checks
 # ----------------------------------------------------------------------------
 def sanity_checks(params, U):

@@ -50,7 +50,8 @@ void asepy::bind_flutter(py::module_& m) {
         .def_readonly("mode", &Crossing::mode);
     py::enum_<SearchAlgorithm>(m, "SearchAlgorithm")
         .value("bisection", SearchAlgorithm::Bisection)
-        .value("brent", SearchAlgorithm::Brent);
+        .value("brent", SearchAlgorithm::Brent)
+        .value("newton", SearchAlgorithm::Newton);
     py::class_<SearchOptions>(m, "SearchOptions")
         .def(py::init<>())
         .def_readwrite("tolerance", &SearchOptions::tolerance)
@@ -80,6 +81,11 @@ void asepy::bind_flutter(py::module_& m) {
         .def_readonly("omega", &RealMuPeak::omega);
     m.def("real_mu_sweep", &real_mu_sweep, py::arg("lft"), py::arg("sign"), py::arg("omegas"),
           release());
+    py::class_<RealMuPeaks>(m, "RealMuPeaks")
+        .def_readonly("positive", &RealMuPeaks::positive)
+        .def_readonly("negative", &RealMuPeaks::negative);
+    m.def("real_mu_peaks", &real_mu_peaks, py::arg("lft"), py::arg("omegas"), release(),
+          "real_mu_sweep for both signs from one frequency sweep.");
 
     py::class_<FlutterSpeed>(m, "FlutterSpeed")
         .def_readonly("speed", &FlutterSpeed::speed)

@@ -9,6 +9,7 @@ namespace asepy {
 void bind_model(pybind11::module_& m);
 void bind_flutter(pybind11::module_& m);
 void bind_ase(pybind11::module_& m);
+void bind_loops(pybind11::module_& m);
 void bind_sim(pybind11::module_& m);
 
 // A Python progress callable as an engine Progress that re-acquires the GIL.

@@ -1,14 +1,30 @@
 # ctest driver: install ase into a scratch prefix and build/run examples/consumer.
+# The aero tables are found from the installation only: through ASE_DATA_DIR set to the
+# config's ase_DATA_DIR, or, with no variable, beside an executable in <prefix>/bin.
 set(prefix ${BINARY_DIR}/consumer_prefix)
 set(build ${BINARY_DIR}/consumer_build)
 file(REMOVE_RECURSE ${prefix} ${build})
+set(models ${SOURCE_DIR}/data/models)
+set(no_env ${CMAKE_COMMAND} -E env --unset=ASE_DATA_DIR)
 foreach(step
     "${CMAKE_COMMAND};--install;${BINARY_DIR};--prefix;${prefix};--component;dev"
     "${CMAKE_COMMAND};-S;${SOURCE_DIR}/examples/consumer;-B;${build};-G;${GENERATOR};-DCMAKE_PREFIX_PATH=${prefix}"
     "${CMAKE_COMMAND};--build;${build}"
-    "${build}/ase_consumer;${SOURCE_DIR}/data/models/model1.toml")
+    "${no_env};${build}/ase_consumer;${models}/model1.toml"
+    # Model 2 (compressible, M 0.5) needs the Mazelsky-Drischler tables.
+    "${CMAKE_COMMAND};-E;env;ASE_DATA_DIR=${prefix}/share/ase;${build}/ase_consumer;${models}/model2.toml"
+    "${CMAKE_COMMAND};-E;copy;${build}/ase_consumer;${prefix}/bin/ase_consumer"
+    "${no_env};${prefix}/bin/ase_consumer;${models}/model2.toml")
   execute_process(COMMAND ${step} RESULT_VARIABLE rc)
   if(NOT rc EQUAL 0)
     message(FATAL_ERROR "consumer example step failed (${rc}): ${step}")
   endif()
 endforeach()
+
+# Outside the prefix and without ASE_DATA_DIR there is nothing to find: exit 2 (bad
+# input) with a message naming the places tried.
+execute_process(COMMAND ${no_env} ${build}/ase_consumer ${models}/model2.toml
+                RESULT_VARIABLE rc ERROR_VARIABLE err)
+if(NOT rc EQUAL 2 OR NOT err MATCHES "ASE_DATA_DIR" OR NOT err MATCHES "share/ase/aero")
+  message(FATAL_ERROR "expected exit 2 naming ASE_DATA_DIR and share/ase/aero, got ${rc}: ${err}")
+endif()

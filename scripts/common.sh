@@ -3,9 +3,13 @@
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 VENV="$ROOT/.venv"
-APT_PACKAGES=(libeigen3-dev libsundials-dev libtomlplusplus-dev libgtest-dev cmake ninja-build g++)
+APT_PACKAGES=(libeigen3-dev libsundials-dev libtomlplusplus-dev libgtest-dev cmake ninja-build g++
+              ccache)
+# Both builds (the C++-only test tree and the Python package) compile the same engine
+# sources with the same flags: ccache compiles them once.
+export CMAKE_CXX_COMPILER_LAUNCHER=ccache
 
-log() { printf '==> %s\n' "$*" >&2; }
+log() { printf '==> [%4ss] %s\n' "$SECONDS" "$*" >&2; }  # seconds since the script started
 
 as_root() {
   if [ "$(id -u)" -eq 0 ]; then "$@"; else sudo "$@"; fi
@@ -24,13 +28,85 @@ ensure_apt() {
   fi
 }
 
+# Every pip install into a venv of this project holds this lock (developers' editable
+# installs take the same one), so two builds never write the venv or build/ at once.
+BUILD_LOCK="${ASECLI_BUILD_LOCK:-/tmp/asecli-build.lock}"
+STAMP="$VENV/.asecli-build-state"
+
+# Incremental setup. The package is built without build isolation from the venv's own
+# scikit-build-core and pybind11, so the CMake build dir (build/{wheel_tag}, see
+# pyproject.toml) keeps stable compiler paths and ninja recompiles only what changed;
+# an isolated build gets a new temporary pybind11 path each time and rebuilds it all.
+# When the stamp in the venv records the current source hash and the installed files
+# it produced, pip is not run at all. Dependencies are installed only when one is
+# missing or of the wrong version. Build progress (phases, ninja's [n/N]) goes to
+# stderr; the full output to build/pip-install.log, shown from the first error on failure.
 ensure_venv() {
+  local lock_fd
+  exec {lock_fd}>>"$BUILD_LOCK"
+  if ! flock -n "$lock_fd"; then
+    log "waiting for $BUILD_LOCK (another build of asecli is running)"
+    flock "$lock_fd"
+  fi
   if [ ! -x "$VENV/bin/python" ]; then
     log "creating $VENV"
     python3 -m venv "$VENV"
+    "$VENV/bin/python" -m pip install -q --upgrade pip >&2
   fi
-  log "building and installing asecli (C++ engine + Python package) into $VENV"
-  "$VENV/bin/python" -m pip install -q --upgrade pip >/dev/null
-  "$VENV/bin/python" -m pip install -q "$ROOT[test]"
+  local state=("$VENV/bin/python" "$ROOT/scripts/install_state.py")
+  local missing text
+  text="$("${state[@]}" missing "$ROOT")"
+  mapfile -t missing <<<"$text"
+  [ -n "$text" ] || missing=()
+  if [ "${#missing[@]}" -gt 0 ]; then
+    log "installing Python dependencies: ${missing[*]}"
+    # One line per package on stderr (pip's errors go there unfiltered); then check the
+    # result, not the filter's exit status.
+    "$VENV/bin/python" -m pip install --progress-bar off "${missing[@]}" \
+      | grep --line-buffered -E '^(Collecting|Processing|Installing|Successfully)' >&2 || true
+    text="$("${state[@]}" missing "$ROOT")"
+    if [ -n "$text" ]; then
+      log "error: could not install" $text
+      exit 1
+    fi
+  fi
+  local now
+  now="$("${state[@]}" state "$ROOT")"
+  if [ -f "$STAMP" ] && [ "$(cat "$STAMP")" = "$now" ]; then
+    log "asecli in $VENV is up to date with the sources: not rebuilding"
+  else
+    build_package
+    "${state[@]}" state "$ROOT" >"$STAMP"
+  fi
+  exec {lock_fd}>&-
   export PATH="$VENV/bin:$PATH"
+}
+
+# Build the C++ engine and the Python package and install them into the venv (called
+# by ensure_venv with the lock held). Keeps an editable install editable.
+build_package() {
+  local mode=() what="" logfile="$ROOT/build/pip-install.log" rc=0
+  if [ "$("$VENV/bin/python" "$ROOT/scripts/install_state.py" editable)" = editable ]; then
+    mode=(-e)
+    what=" (editable)"
+  fi
+  mkdir -p "$ROOT/build"
+  log "building the C++ engine and installing asecli$what into $VENV (incremental;" \
+      "full output in ${logfile#"$ROOT"/})"
+  set +e
+  PYTHONUNBUFFERED=1 "$VENV/bin/python" -m pip install -v --no-build-isolation --no-deps \
+      "${mode[@]}" "$ROOT" 2>&1 \
+    | tee "$logfile" \
+    | grep --line-buffered -E '^ *(\*\*\* |\[[0-9]+/[0-9]+\] |Successfully installed)' >&2
+  rc=${PIPESTATUS[0]}
+  set -e
+  if [ "$rc" -ne 0 ]; then
+    log "error: building asecli failed (pip exit $rc); from $logfile:"
+    if grep -q -E '^ *FAILED: |CMake Error' "$logfile"; then
+      sed -n -E '/^ *FAILED: |CMake Error/,$p' "$logfile" | head -n 200 >&2
+    else
+      tail -n 60 "$logfile" >&2
+    fi
+    exit "$rc"
+  fi
 }

@@ -10,6 +10,7 @@ add_library(ase_core STATIC
   src/flutter.cpp
   src/indicial.cpp
   src/lco.cpp
+  src/loop_search.cpp
   src/match_point.cpp
   src/model.cpp
   src/modes.cpp
@@ -28,11 +29,16 @@ target_include_directories(ase_core PUBLIC
 find_package(Threads REQUIRED)
 target_link_libraries(ase_core PUBLIC Eigen3::Eigen Threads::Threads)
 target_compile_features(ase_core PUBLIC cxx_std_17)
-# Bundled aero tables: the installed copy first, the source tree as the fallback of
-# build-tree use (tests, editable installs).
-target_compile_definitions(ase_core PRIVATE
-  ASE_INSTALL_DATA_DIR="${CMAKE_INSTALL_FULL_DATADIR}/ase/aero"
-  ASE_SOURCE_DATA_DIR="${PROJECT_SOURCE_DIR}/data/aero")
+# Bundled aero tables: found at run time (AeroOptions::data_dir, $ASE_DATA_DIR, else
+# beside the binary holding the library), so no absolute path is compiled in; only the
+# install layout, relative, from bin/ and lib/ to the tables.
+file(RELATIVE_PATH ASE_BINDIR_TO_AERO ${CMAKE_INSTALL_FULL_BINDIR}
+     ${CMAKE_INSTALL_FULL_DATADIR}/ase/aero)
+file(RELATIVE_PATH ASE_LIBDIR_TO_AERO ${CMAKE_INSTALL_FULL_LIBDIR}
+     ${CMAKE_INSTALL_FULL_DATADIR}/ase/aero)
+set_property(SOURCE src/aero_selection.cpp APPEND PROPERTY COMPILE_DEFINITIONS
+  ASE_BINDIR_TO_AERO="${ASE_BINDIR_TO_AERO}" ASE_LIBDIR_TO_AERO="${ASE_LIBDIR_TO_AERO}")
+target_link_libraries(ase_core PRIVATE ${CMAKE_DL_LIBS})  # dladdr
 target_compile_options(ase_core PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic>)
 
 # toml++ is used header-only inside model.cpp (TOML_HEADER_ONLY), so consumers
@@ -49,8 +55,11 @@ install(DIRECTORY ${PROJECT_SOURCE_DIR}/data/aero DESTINATION ${CMAKE_INSTALL_DA
 install(DIRECTORY include/ase DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} COMPONENT dev)
 install(EXPORT aseTargets NAMESPACE ase:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/ase
   COMPONENT dev)
+# ase_DATA_DIR in the config: <prefix>/share/ase, computed from the config's location.
+set(ASE_CONFIG_DATA_DIR ${CMAKE_INSTALL_DATADIR}/ase)
 configure_package_config_file(${PROJECT_SOURCE_DIR}/cmake/aseConfig.cmake.in
-  ${PROJECT_BINARY_DIR}/aseConfig.cmake INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/ase)
+  ${PROJECT_BINARY_DIR}/aseConfig.cmake INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/ase
+  PATH_VARS ASE_CONFIG_DATA_DIR)
 write_basic_package_version_file(${PROJECT_BINARY_DIR}/aseConfigVersion.cmake
   COMPATIBILITY SameMinorVersion)
 install(FILES ${PROJECT_BINARY_DIR}/aseConfig.cmake ${PROJECT_BINARY_DIR}/aseConfigVersion.cmake

@@ -1,6 +1,8 @@
 # ase::sim — time-domain simulation of the AE/ASE loop with freeplay (SUNDIALS CVODE and
 # an exact matrix-exponential path). Depends on ase::core; the only target using SUNDIALS.
-find_package(SUNDIALS 6.4 REQUIRED CONFIG)
+find_package(SUNDIALS 6.4...<7 REQUIRED CONFIG)
+# Its version is part of the engine fingerprint of the stage cache (bindings/).
+set(SUNDIALS_VERSION ${SUNDIALS_VERSION} PARENT_SCOPE)
 
 # Debian's SUNDIALS 6.4 exports only the *_shared / *_static targets; newer releases add
 # the plain names. Use the plain ones where they exist. (The integrator factors its

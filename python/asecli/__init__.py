@@ -4,11 +4,12 @@ The physics lives in the C++ engine (``asecli._core``); this package loads model
 runs searches and writes results. SI units inside; degrees and Hz only at the edges.
 """
 from .errors import InvalidInput, NumericalError
-from .flutter import (EnvelopeResult, FlutterResult, Instability, SweepResult, divergence,
+from .engine.flutter import (EnvelopeResult, FlutterResult, Instability, SweepResult, divergence,
                       envelope, flutter, sweep)
-from .lco import LcoResult, keq_scan, lco, lco_vs_q
-from .matchpoint import MachEnvelopeResult, MatchResult, mach_envelope, matchpoint
-from .model import FlightCondition, Model, load_model, to_control
+from .engine.lco import LcoResult, keq_scan, lco, lco_vs_q
+from .engine.matchpoint import MachEnvelopeResult, MatchResult, mach_envelope, matchpoint
+from .engine.model import FlightCondition, Model, load_model
+from .lti.convert import to_control
 
 __all__ = [
     "InvalidInput", "NumericalError", "Model", "FlightCondition", "load_model", "to_control",
@@ -16,4 +17,4 @@ __all__ = [
     "FlutterResult", "Instability", "SweepResult", "EnvelopeResult", "LcoResult",
     "matchpoint", "mach_envelope", "MatchResult", "MachEnvelopeResult",
 ]
-__version__ = "0.1.0"
+from ._core import __version__  # noqa: E402  the CMake project version, compiled in

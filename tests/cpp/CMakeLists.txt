@@ -1,8 +1,13 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
+# The engine compiles in no data path: build-tree tests get the source tree's tables
+# through the environment, as a user of an uninstalled build would.
+set(ASE_TEST_ENVIRONMENT "ASE_DATA_DIR=${PROJECT_SOURCE_DIR}/data")
+
 add_executable(ase_tests
   test_atmosphere.cpp
+  test_data_dir.cpp
   test_model.cpp
   test_aero.cpp
   test_lft.cpp
@@ -15,10 +20,14 @@ add_executable(ase_tests
   test_subsonic.cpp
   test_supersonic.cpp
   test_compressible.cpp
+  test_loop_search.cpp
 )
 target_link_libraries(ase_tests PRIVATE ase::core GTest::gtest_main)
+# test_loop_search.cpp also checks the private sign-change finder (cpp/ase/src/root_find.hpp).
+target_include_directories(ase_tests PRIVATE ${PROJECT_SOURCE_DIR}/cpp/ase/src)
 target_compile_definitions(ase_tests PRIVATE ASE_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
-gtest_discover_tests(ase_tests DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(ase_tests DISCOVERY_TIMEOUT 60
+  PROPERTIES ENVIRONMENT "${ASE_TEST_ENVIRONMENT}")
 
 # The installed package works for an outside consumer: install to a scratch
 # prefix, configure and build examples/consumer against it, run it.
@@ -29,6 +38,14 @@ add_test(NAME consumer_example
     -DGENERATOR=${CMAKE_GENERATOR}
     -P ${PROJECT_SOURCE_DIR}/cmake/consumer_test.cmake)
 
+# No absolute source or build path in the installed static libraries (the Python
+# module is checked by tests/python/test_packaging.py).
+add_test(NAME installed_libraries_relocatable
+  COMMAND ${CMAKE_COMMAND}
+    -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+    -DBINARY_DIR=${PROJECT_BINARY_DIR}
+    -P ${PROJECT_SOURCE_DIR}/cmake/no_build_paths_test.cmake)
+
 # Simulation engine (ase::sim, SUNDIALS CVODE and the exact path).
 add_executable(sim_tests
   test_sim.cpp
@@ -36,7 +53,9 @@ add_executable(sim_tests
 )
 target_link_libraries(sim_tests PRIVATE ase::sim GTest::gtest_main)
 target_compile_definitions(sim_tests PRIVATE ASE_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
-gtest_discover_tests(sim_tests DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(sim_tests DISCOVERY_TIMEOUT 60
+  PROPERTIES ENVIRONMENT "${ASE_TEST_ENVIRONMENT}")
 # examples/sim_stepping: both integrators through the stepping API, 10 s of Model 1 AE.
 add_test(NAME sim_stepping_example
   COMMAND ase_sim_stepping ${PROJECT_SOURCE_DIR}/data/models/model1.toml 10)
+set_tests_properties(sim_stepping_example PROPERTIES ENVIRONMENT "${ASE_TEST_ENVIRONMENT}")

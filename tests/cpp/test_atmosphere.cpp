@@ -58,12 +58,24 @@ TEST(Atmosphere, LayerBasesMatchIsaTable) {
     expect_rel(s47.pressure, 110.91, 2e-3, "p(47 km)");
 }
 
-TEST(Atmosphere, StateObeysIdealGasAndSpeedOfSoundLaw) {
-    for (double h : {-20000.0, 0.0, 5000.0, 15000.0, 25000.0, 40000.0}) {
-        const ase::AtmosphereState s = ase::isa(h);
-        expect_rel(s.pressure, s.density * ase::kGasConstant * s.temperature, 1e-12, "p = rho R T");
-        expect_rel(s.speed_of_sound, std::sqrt(ase::kGamma * ase::kGasConstant * s.temperature),
-                   1e-12, "a = sqrt(gamma R T)");
+// Inside the layers, against the printed table (U.S. Standard Atmosphere 1976, Table I,
+// geometric altitude Z, 5 significant figures): the geometric altitude is converted to
+// the geopotential altitude the engine takes, H = r0 Z / (r0 + Z), r0 = 6356.766 km.
+// Tolerance 1e-4 relative: one unit in the fifth printed digit.
+TEST(Atmosphere, InteriorPointsMatchIsaTable) {
+    struct Row { double z, T, p, rho, a; };
+    const Row rows[] = {{5000.0, 255.676, 5.4048e4, 7.3643e-1, 320.545},
+                        {10000.0, 223.252, 2.6500e4, 4.1351e-1, 299.532},
+                        {15000.0, 216.650, 1.2111e4, 1.9476e-1, 295.070},
+                        {25000.0, 221.552, 2.5492e3, 4.0084e-2, 298.389}};
+    constexpr double r0 = 6356766.0;  // [m] (ISA 1976)
+    for (const Row& r : rows) {
+        const ase::AtmosphereState s = ase::isa(r0 * r.z / (r0 + r.z));
+        const std::string at = " at Z = " + std::to_string(r.z) + " m";
+        expect_rel(s.temperature, r.T, 1e-4, "T" + at);
+        expect_rel(s.pressure, r.p, 1e-4, "p" + at);
+        expect_rel(s.density, r.rho, 1e-4, "rho" + at);
+        expect_rel(s.speed_of_sound, r.a, 1e-4, "a" + at);
     }
 }
 

@@ -9,6 +9,18 @@ ROOT = Path(__file__).resolve().parents[2]
 MODELS = ROOT / "data" / "models"
 
 
+@pytest.fixture(scope="session")
+def case1_design():
+    """Case 1 (Model 1, H∞ q-method) loaded and designed once for the whole session:
+    ``(case, design)`` with ``design.full`` and ``design.reduced``. Tests must not
+    modify either."""
+    from asecli.io.cases import bundled_case, load_case
+    from asecli.synthesis.design import design_controller
+
+    case = load_case(bundled_case(1))
+    return case, design_controller(case)
+
+
 @pytest.fixture
 def model1_path():
     return MODELS / "model1.toml"

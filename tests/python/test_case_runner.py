@@ -6,10 +6,10 @@ import shutil
 
 import pytest
 
-from asecli.cache import StageCache, code_fingerprint
-from asecli.case_study import QUICK, run_case
+from asecli.runner.cache import StageCache, code_fingerprint
+from asecli.runner.case_study import QUICK, run_case
 from asecli.errors import InvalidInput
-from asecli.reference import compare, load_reference
+from asecli.io.reference import compare, load_reference
 
 from conftest import ROOT
 
@@ -171,11 +171,12 @@ def test_cli_bad_input_before_computation(cli, tmp_path):
     assert not cache.exists()
 
 
+@pytest.mark.slow
 def test_reproduce_quick_all_cases_independent_of_jobs(tmp_path):
     """The main job on the quick grid: all thirteen cases in two worker processes, every
     case's limits agreeing across the three routes; two of them again serially with a
     fresh cache give identical tables."""
-    from asecli.reproduce import reproduce
+    from asecli.runner.reproduce import reproduce
 
     par = reproduce(tmp_path / "par", grid=QUICK, jobs=2, cache=StageCache(tmp_path / "c2"))
     assert [r["case"] for r in par["cases"]] == list(range(1, 14)) and not par["failed"]

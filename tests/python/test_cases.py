@@ -4,7 +4,7 @@ from pathlib import Path
 
 import pytest
 
-from asecli import cases
+from asecli.io import cases
 from asecli.errors import InvalidInput
 
 ROOT = Path(__file__).resolve().parents[2]

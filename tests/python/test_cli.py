@@ -177,9 +177,11 @@ def test_compressible_model_without_mach_refused_clearly(cli, tmp_path):
 def test_numerical_failure_exit_code(monkeypatch, model1_path, capsys):
     import importlib
 
-    from asecli import NumericalError, cli
+    from asecli import NumericalError
 
-    flutter_module = importlib.import_module("asecli.flutter")
+    from asecli.cli import app as cli
+
+    flutter_module = importlib.import_module("asecli.engine.flutter")
 
     def boom(*a, **k):
         raise NumericalError("eigenvalue computation did not converge")
@@ -188,3 +190,48 @@ def test_numerical_failure_exit_code(monkeypatch, model1_path, capsys):
     assert cli.main(["flutter", str(model1_path)]) == 3
     err = capsys.readouterr().err
     assert "numerical failure" in err and len(err.strip().splitlines()) == 1
+
+
+# --- the CLI reports what the library computes ------------------------------------------
+def test_flutter_cli_equals_the_api_and_its_text(cli, model1_path, model1):
+    import re
+
+    import asecli
+
+    d = json.loads(cli("flutter", model1_path, "--json").stdout)
+    api = asecli.flutter(model1, vary="q", method="mu").to_dict()
+    assert api["upper"] is not None
+    for k in ("q", "delta_q", "speed", "frequency_hz"):
+        assert d["upper"][k] == api["upper"][k]
+    text = cli("flutter", model1_path).stdout
+    m = re.search(r"upper: q = ([\d.]+) Pa .* f = ([\d.]+) Hz", text)
+    assert m, text
+    assert float(m.group(1)) == pytest.approx(d["upper"]["q"], abs=0.005)
+    assert float(m.group(2)) == pytest.approx(d["upper"]["frequency_hz"], abs=5e-5)
+
+
+def test_sweep_csv_holds_the_json_values(cli, model1_path, tmp_path):
+    csv = tmp_path / "s.csv"
+    d = json.loads(cli("sweep", model1_path, "--vary", "q", "--start", "0", "--stop", "1000",
+                       "--points", "11", "--csv", csv, "--json").stdout)
+    rows = [line.split(",") for line in csv.read_text().splitlines()[1:]]
+    assert len(rows) == len(d["values"]) == 11
+    assert [float(r[0]) for r in rows] == pytest.approx(d["values"], rel=1e-12)
+
+
+def test_lco_cli_equals_the_api(cli, model1_path, model1):
+    import asecli
+
+    d = json.loads(cli("lco", model1_path, "--q", "500", "--freeplay-deg", "0.2",
+                       "--json").stdout)
+    api = asecli.lco(model1, 500.0, 0.2).to_dict()
+    assert api["lco"] and len(d["lco"]) == len(api["lco"])
+    for a, b in zip(d["lco"], api["lco"]):
+        assert a["amplitude_deg"] == pytest.approx(b["amplitude_deg"], rel=1e-12)
+        assert a["frequency_hz"] == pytest.approx(b["frequency_hz"], rel=1e-12)
+
+
+def test_error_line_keeps_option_dashes(cli, tmp_path):
+    r = cli("case", "1", "--jobs", "0", "--cache", tmp_path / "c")
+    assert r.returncode == 2 and r.stderr.count("\n") == 1
+    assert "--jobs 0" in r.stderr, r.stderr

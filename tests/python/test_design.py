@@ -9,12 +9,13 @@ import math
 import numpy as np
 import pytest
 
-from asecli import analysis as an
-from asecli.cases import bundled_case, load_case
-from asecli.controller import load_controller
-from asecli.design import design_controller, reduced_path
-from asecli.loop_report import analyze, loop_checks
-from asecli.model import to_control
+from asecli.closedloop import analysis as an
+from asecli.io.cases import bundled_case, load_case
+from asecli.io.controller import load_controller
+from asecli.synthesis.design import design_controller, reduced_path
+from asecli.closedloop.standard import loop_checks
+from asecli.report.loop_report import analyze
+from asecli.engine.model import to_control
 
 SYNTH_KEYS = {"case", "method", "type", "plant_states", "controller_states", "reduced_states",
               "weighted_norm_reduced"}
@@ -23,13 +24,13 @@ RANGE = (-3000.0, 14000.0)
 
 
 @pytest.fixture(scope="module")
-def case1():
-    return load_case(bundled_case(1))
+def case1(case1_design):
+    return case1_design[0]
 
 
 @pytest.fixture(scope="module")
-def design1(case1, tmp_path_factory):
-    d = design_controller(case1)
+def design1(case1_design, tmp_path_factory):
+    d = case1_design[1]
     path = tmp_path_factory.mktemp("k") / "K1.json"
     d.full.save(path)
     d.reduced.save(reduced_path(path))
@@ -126,14 +127,18 @@ def test_narrow_unstable_window_is_found():
 
 
 def test_bandwidth_of_a_second_order_reference():
-    # |T| = 1/sqrt(1 + (f/fn)^4) for ζ = 1/√2: -3 dB and 90° lag both at fn exactly.
+    # |T| = 1/sqrt(1 + (f/fn)^4) for ζ = 1/√2: -3 dB and 90° lag both at fn exactly,
+    # found to the crossing (not interpolated on the coarse grid).
+    import control as ct
+
     fn = 6.0
-    f = np.logspace(-2, 2, 4001)
-    s = 2j * np.pi * f
     wn = 2 * np.pi * fn
-    T = wn ** 2 / (s ** 2 + math.sqrt(2) * wn * s + wn ** 2)
-    bw, p90 = an.bandwidth(f, np.abs(T), np.degrees(np.unwrap(np.angle(T))), 1.0)
-    assert bw == pytest.approx(fn, rel=1e-4) and p90 == pytest.approx(fn, rel=1e-4)
+    T = ct.ss(ct.tf([wn ** 2], [1.0, math.sqrt(2) * wn, wn ** 2]))
+    bw, p90 = an.bandwidth(T, np.logspace(-2, 2, 41))
+    assert bw == pytest.approx(fn, rel=1e-9) and p90 == pytest.approx(fn, rel=1e-9)
+    # a sign flip changes neither; beyond the grid there is no bandwidth
+    assert an.bandwidth(-T, np.logspace(-2, 2, 41))[0] == pytest.approx(fn, rel=1e-9)
+    assert an.bandwidth(T, np.logspace(-2, 0.5, 41)) == (None, None)
 
 
 def test_command_response_tracks_at_dc(case1, design1):
@@ -198,6 +203,7 @@ def test_cli_refusals(cli, tmp_path, design1):
     assert r.returncode == 2 and r.stderr.count("\n") == 1
 
 
+@pytest.mark.slow
 def test_cli_qstudy_rows_reproduce_the_base_design(cli, tmp_path, case1, design1):
     # AP 3 and q_dist = 1500 Pa are case 1's own settings: those rows must be case 1's
     # full-order design, found through the override machinery.
@@ -248,7 +254,7 @@ def test_w_q2_corner_in_hz_loses_the_upper_limit():
 
 def test_closed_loop_lco_points_are_neutral_in_a_rebuilt_loop(case1, design1):
     from asecli import _core
-    from asecli.model import Model
+    from asecli.engine.model import Model
 
     d, _ = design1
     U = case1.design.speed

@@ -1,4 +1,4 @@
-"""μ-synthesis by D-K iteration (asecli.dk, spec 03 §3.3).
+"""μ-synthesis by D-K iteration (asecli.synthesis.dk, spec 03 §3.3).
 
 The expensive end-to-end run (``asecli synth 3 --json --quiet --out K.json``) is
 started in a subprocess when the module starts and collected by the last tests, so
@@ -14,10 +14,13 @@ import subprocess
 import numpy as np
 import pytest
 
-from asecli import dk, mu
-from asecli.cases import bundled_case, load_case
+from asecli.synthesis import dk
+
+from asecli import mu
+from asecli.lti.freqresp import freqresp
+from asecli.io.cases import bundled_case, load_case
 from asecli.errors import InvalidInput, NumericalError
-from asecli.synthesis import closed_loop, hinf_synthesis
+from asecli.synthesis.riccati import closed_loop, hinf_synthesis
 
 DB = 20 / math.log(10)
 
@@ -128,7 +131,7 @@ def test_fit_of_the_case9_dscales_tracks_the_data_near_the_peak(plant9):
     sw = mu.mu_sweep(h.closed_loop, S["synthesis"], om, polish=1)
     data = dk.dscale_data(sw, S["synthesis"], S["scaled"])
     # the data are the sweep's certificates: scaling M by them gives the upper bound
-    Ms = mu.freqresp(h.closed_loop, om)[:, :4, :6]
+    Ms = freqresp(h.closed_loop, om)[:, :4, :6]
     L, R = np.ones((om.size, 4)), np.ones((om.size, 6))
     for k, (_, wi, zi) in enumerate(S["scaled"]):
         L[:, zi], R[:, wi] = data[:, k], 1 / data[:, k]
@@ -210,6 +213,7 @@ def test_dk_iteration_bad_settings_raise(plant9):
             dk.dk_synthesis(plant9, **kw)
 
 
+@pytest.mark.slow
 def test_dk_case9_history_is_sane(plant9):
     S = dk.structures(plant9.channels)["synthesis"]
     r = dk.dk_synthesis(plant9, fit_order=(2, 1), max_iter=1, points=30, mu_target=None,
@@ -254,6 +258,7 @@ def test_a_failing_synthesis_returns_the_best_so_far(plant9, monkeypatch):
     assert math.isnan(r.history[1].mu_upper)
 
 
+@pytest.mark.slow
 def test_a_diverging_iteration_stops_with_the_best_so_far(plant9, monkeypatch):
     """μ made to increase after iteration 0 (the sweep's result inflated): one retry
     with the fit orders raised, then the stop, returning iteration 0."""
@@ -282,6 +287,7 @@ def test_a_diverging_iteration_stops_with_the_best_so_far(plant9, monkeypatch):
 
 # ------------------------------------------------------------------ end to end (CLI)
 
+@pytest.mark.slow
 def test_cli_synth3_prints_the_mu_fields(synth3):
     rc, out, err = synth3.result()
     assert rc == 0, err
@@ -304,10 +310,11 @@ def test_cli_synth3_prints_the_mu_fields(synth3):
         assert p["ab13md"] == pytest.approx(p["ours"], rel=2e-4)
 
 
+@pytest.mark.slow
 def test_cli_synth3_mu_improves_on_the_hinf_design(synth3, plant3):
     """Both peaks computed here, independently: the H∞ design's loop and the saved
     D-K controller's loop, by mu_sweep on a grid of our own."""
-    from asecli.controller import load_controller
+    from asecli.io.controller import load_controller
 
     rc, out, err = synth3.result()
     assert rc == 0, err
@@ -321,7 +328,7 @@ def test_cli_synth3_mu_improves_on_the_hinf_design(synth3, plant3):
     # structure inclusions at equal frequencies: real δq I ⊂ complex δq I ⊂ two
     # independent complex scalars, so each μ bounds the previous one
     st = dk.structures(plant3.channels)
-    for M in mu.freqresp(cl, [1.0, mu_dk.omega_upper, 100.0])[:, :5, :7]:
+    for M in freqresp(cl, [1.0, mu_dk.omega_upper, 100.0])[:, :5, :7]:
         assert (mu.mu_lower(M, st["true"]).bound
                 <= mu.mu_upper(M, st["repeated_complex"]).bound * (1 + 1e-6))
         assert (mu.mu_lower(M, st["repeated_complex"]).bound

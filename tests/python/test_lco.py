@@ -47,6 +47,8 @@ def test_lco_amplitude_scales_with_freeplay(model1):
     curves = asecli.lco_vs_q(model1, [400.0, 550.0], [0.1, 0.2, 0.4])
     for i in range(2):
         a1, a2, a4 = (np.array(c.amplitude_deg[i]) for c in curves)
+        assert a1.size > 0, f"no LCO at q = {curves[0].q[i]} Pa: nothing to compare"
+        assert a1.shape == a2.shape == a4.shape
         assert np.allclose(a2, 2 * a1) and np.allclose(a4, 4 * a1)
 
 

@@ -20,6 +20,7 @@ from scipy.optimize import linprog, minimize_scalar
 
 from asecli import InvalidInput
 from asecli import mu as mm
+from asecli.lti.freqresp import freqresp
 
 RNG = np.random.default_rng(20261217)
 
@@ -402,6 +403,7 @@ def test_lft_repeated_real_flutter_matches_eigenvalue_scan():
     assert v.distance < 1e-8 and abs(v.eigenvalue.imag) > 0.5
 
 
+@pytest.mark.slow
 def test_sweep_matches_reference_loop():
     rng = np.random.default_rng(3)
     n = 8
@@ -452,7 +454,7 @@ def test_freqresp_matches_direct_solve():
     A = rng.standard_normal((6, 6)) - 3 * np.eye(6)
     B, C, D = rng.standard_normal((6, 2)), rng.standard_normal((3, 6)), rng.standard_normal((3, 2))
     om = np.array([0.0, 0.3, 7.0])
-    H = mm.freqresp((A, B, C, D), om)
+    H = freqresp((A, B, C, D), om)
     for w, Hw in zip(om, H):
         assert np.allclose(Hw, C @ np.linalg.solve(1j * w * np.eye(6) - A, B) + D)
 

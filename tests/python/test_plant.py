@@ -8,7 +8,9 @@ import numpy as np
 import pytest
 
 import asecli
-from asecli import _core, plant, weights
+from asecli import _core
+from asecli.synthesis import plant
+from asecli.synthesis import weights
 from asecli.errors import InvalidInput, NumericalError
 
 DEG = math.pi / 180.0

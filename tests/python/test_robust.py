@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 from asecli import _core, load_model
-from asecli import analysis as an
-from asecli.controller import make_controller
-from asecli.model import Model
-from asecli.robust import perturbed_model, robust_flutter, uncertain_plant
+from asecli.closedloop import analysis as an
+from asecli.io.controller import make_controller
+from asecli.engine.model import Model
+from asecli.mu.robust import perturbed_model, robust_flutter, uncertain_plant
 
 MODEL = "data/models/model1.toml"
 
@@ -64,6 +64,7 @@ def test_closed_loop_closure_is_the_rebuilt_loop(m1):
         <= 1e-9 * np.max(np.abs(_spectrum(ref)))
 
 
+@pytest.mark.slow
 def test_no_uncertainty_gives_the_nominal_flutter_point(m1):
     r = robust_flutter(m1, grid_points=60)
     # The W bracket is 1e-4 relative of W ≈ 250 Pa: 0.05 Pa in q.
@@ -72,6 +73,7 @@ def test_no_uncertainty_gives_the_nominal_flutter_point(m1):
     assert r.frequency_hz == pytest.approx(r.nominal_frequency_hz, rel=1e-4)
 
 
+@pytest.mark.slow
 def test_stiffness_interval_contains_the_brute_force_worst_case(m1):
     r = robust_flutter(m1, stiffness=0.1, grid_points=60)
     U, q0 = r.speed, r.q0
@@ -93,6 +95,7 @@ def test_stiffness_interval_contains_the_brute_force_worst_case(m1):
     assert abs(v["eigenvalue_real"]) < 1e-8 and v["distance_to_jw"] < 1e-6 * v["omega"]
 
 
+@pytest.mark.slow
 def test_cli_contract_and_refusals(cli, tmp_path):
     from conftest import MODELS
 
@@ -108,6 +111,7 @@ def test_cli_contract_and_refusals(cli, tmp_path):
     assert r.returncode == 2 and r.stderr.count("\n") == 1
 
 
+@pytest.mark.slow
 def test_frequency_dependent_weight_equal_to_a_constant_gives_the_same_interval(m1):
     import control as ct
 

@@ -12,7 +12,7 @@ import pytest
 
 import asecli
 from asecli import _core
-from asecli import simulate as S
+from asecli.simulation import simulate as S
 
 Q, FP, PULSE = 500.0, 0.2, 1.0   # the source's AE run (spec 04 §4.5)
 
@@ -25,12 +25,9 @@ def m1():
 
 
 @pytest.fixture(scope="module")
-def case1():
-    from asecli.cases import bundled_case, load_case
-    from asecli.design import design_controller
-
-    case = load_case(bundled_case(1))
-    return case, design_controller(case).reduced
+def case1(case1_design):
+    case, design = case1_design
+    return case, design.reduced
 
 
 @pytest.fixture(scope="module")
@@ -144,18 +141,20 @@ def test_df_and_simulation_agree_ae(m1):
 def test_df_and_simulation_agree_closed_loop(case1):
     case, K = case1
     sw = S.lco_sweep(None, [0.0, 2000.0], [0.2], case=case, controller=K, t_end=20.0)
+    assert len(sw.points) == 2
     for p in sw.points:
         assert p.status == "lco" and p.agrees and p.predicted, p
 
 
+@pytest.mark.slow
 def test_case13_has_an_lco_the_describing_function_misses():
     """Case 13 at its design point, freeplay 0.2°: a large initial pulse settles on the
     DF's stable LCO (amplitude within the first-harmonic bound, frequency within 1 %);
     a small one on a second, smaller oscillation at another frequency, which the sweep
     reports as not predicted by the DF rather than as a disagreement with the nearest
     branch."""
-    from asecli.cases import bundled_case, load_case
-    from asecli.design import design_controller
+    from asecli.io.cases import bundled_case, load_case
+    from asecli.synthesis.design import design_controller
 
     case = load_case(bundled_case(13))
     K = design_controller(case).reduced
@@ -175,7 +174,7 @@ def test_closed_loop_linear_step_matches_linear_analysis(case1):
     analysis.controller_loop)."""
     import control
 
-    from asecli.analysis import controller_loop
+    from asecli.closedloop.analysis import controller_loop
 
     case, K = case1
     r = S.simulate_case(case, K, freeplay_deg=0.0, t_end=1.0, quantise=False, noise_lsb=0.0,
@@ -313,7 +312,7 @@ def test_cli_lco_sweep(cli, model1_path, tmp_path):
 def test_lco_classifier_separates_chatter_from_growth():
     """A periodic oscillation (steady or growing) crosses its mid-range once per period;
     noise-driven chatter does not, and is classed irregular rather than growing."""
-    from asecli.simulate import _signal_lco
+    from asecli.simulation.simulate import _signal_lco
 
     t = np.arange(0.0, 8.0, 1 / 2500)
     steady = _signal_lco(t, 0.01 * np.sin(2 * np.pi * 5 * t), 1.0, 1e-9, 0.25)

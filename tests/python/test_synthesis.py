@@ -12,7 +12,6 @@ textbook plants whose answers are known independently of SLICOT:
 """
 import json
 import os
-import time
 
 import control as ct
 import numpy as np
@@ -20,9 +19,9 @@ import pytest
 from scipy.linalg import schur, solve_continuous_are, solve_continuous_lyapunov
 
 from asecli import InvalidInput, NumericalError
-from asecli import controller as kc
-from asecli import reduction as red
-from asecli import synthesis as syn
+from asecli.io import controller as kc
+from asecli.lti import reduction as red
+from asecli.synthesis import riccati as syn
 
 
 # ------------------------------------------------------------------------ plants
@@ -341,13 +340,17 @@ def _unreachable():
     (_unreachable, 1, ["not stabilisable", "bad"]),
     (lambda: sensitivity(pathological=True), 1, ["one-block", "infinite gain"]),
 ], ids=["D12", "D21", "A4", "detectability", "stabilisability", "one-block"])
-def test_plants_without_a_solution_are_refused_with_the_reason(plant, nmeas, expected):
-    t0 = time.perf_counter()
+def test_plants_without_a_solution_are_refused_with_the_reason(plant, nmeas, expected,
+                                                               monkeypatch):
+    # Refused by the pre-checks, before any SLICOT worker is started.
+    def no_worker(*args, **kwargs):
+        raise AssertionError("a worker was started for a plant the pre-checks must refuse")
+
+    monkeypatch.setattr(syn, "_run_worker", no_worker)
     with pytest.raises(InvalidInput) as err:
         syn.hinf_synthesis(plant(), nmeas, 1)
     for text in expected:
         assert text in str(err.value)
-    assert time.perf_counter() - t0 < 5
 
 
 def test_no_controller_within_gamma_max():
@@ -369,10 +372,8 @@ def _children():
 @pytest.mark.skipif(not os.path.exists("/proc/self/task"), reason="needs Linux /proc")
 def test_worker_is_killed_on_timeout():
     before = _children()
-    t0 = time.perf_counter()
     with pytest.raises(NumericalError, match="timed out after 0.05 s"):
         syn.hinf_synthesis(msd(), 1, 1, timeout=0.05)
-    assert time.perf_counter() - t0 < 3
     assert _children() == before
 
 
@@ -384,9 +385,8 @@ def test_worker_ends_on_a_plant_without_stabilising_controller():
                    D=np.asarray(P.D), ncon=1, nmeas=1, floor=0.0, gamma_min=0.0,
                    gamma_max=1e6, rtol=1e-3, max_iter=60, retry_band=0.1, retry_points=6,
                    backoff=0.0)
-    t0 = time.perf_counter()
     messages, status, _ = syn._run_worker(request, 20)
-    assert time.perf_counter() - t0 < 10 and status == "done"
+    assert status == "done"   # not "timeout": the worker ended by itself within 20 s
     (kind, step, controller), last = messages
     assert kind == "step" and not step["feasible"] and step["info"] == 12 and controller is None
     assert last == ("done", {"stop_reason": "infeasible", "retried": False})

@@ -4,9 +4,23 @@
 #include <cstdlib>
 #include <filesystem>
 #include <sstream>
+#include <system_error>
+
+#if defined(__unix__) || defined(__APPLE__)
+#include <dlfcn.h>
+#endif
 
 #include "ase/errors.hpp"
 #include "ase/subsonic.hpp"
+
+// The install layout, relative: from the bin/ and lib/ folders to share/ase/aero (set by
+// cpp/ase/CMakeLists.txt from GNUInstallDirs; these defaults match its defaults).
+#ifndef ASE_BINDIR_TO_AERO
+#define ASE_BINDIR_TO_AERO "../share/ase/aero"
+#endif
+#ifndef ASE_LIBDIR_TO_AERO
+#define ASE_LIBDIR_TO_AERO "../share/ase/aero"
+#endif
 
 namespace ase {
 namespace {
@@ -125,19 +139,74 @@ std::string AeroSelection::description() const {
     return d.str();
 }
 
+namespace {
+
+// Any object of this library: its address tells dladdr which binary holds the code.
+const char kLocationAnchor = 0;
+
+void add_unique(std::vector<std::filesystem::path>& list, std::filesystem::path p) {
+    if (p.empty()) return;
+    for (const auto& q : list)
+        if (q == p) return;
+    list.push_back(std::move(p));
+}
+
+// Folders of the binaries this code runs in: the shared object or executable that holds
+// the library (dladdr) and the running executable (/proc/self/exe). Found at run time,
+// so an installed tree can be moved; nothing absolute is compiled in.
+std::vector<std::filesystem::path> binary_dirs() {
+    namespace fs = std::filesystem;
+    std::vector<fs::path> dirs;
+    std::error_code ec;
+#if defined(__unix__) || defined(__APPLE__)
+    Dl_info info{};
+    // The main program reports argv[0] here, possibly relative: keep absolute names only.
+    if (dladdr(&kLocationAnchor, &info) != 0 && info.dli_fname != nullptr &&
+        fs::path(info.dli_fname).is_absolute()) {
+        const fs::path p = fs::weakly_canonical(info.dli_fname, ec);
+        if (!ec) add_unique(dirs, p.parent_path());
+    }
+#endif
+#if defined(__linux__)
+    const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+    if (!ec) add_unique(dirs, exe.parent_path());
+#endif
+    return dirs;
+}
+
+}  // namespace
+
+std::vector<std::string> installed_aero_data_candidates() {
+    namespace fs = std::filesystem;
+    std::vector<fs::path> places;
+    for (const fs::path& dir : binary_dirs()) {
+        // <prefix>/bin/<exe> or <prefix>/lib/<shared object> -> <prefix>/share/ase/aero
+        add_unique(places, (dir / ASE_BINDIR_TO_AERO).lexically_normal());
+        add_unique(places, (dir / ASE_LIBDIR_TO_AERO).lexically_normal());
+        // The Python package: asecli/_core*.so beside asecli/data/aero.
+        add_unique(places, (dir / "data" / "aero").lexically_normal());
+    }
+    std::vector<std::string> out;
+    for (const auto& p : places) out.push_back(p.string());
+    return out;
+}
+
 std::string aero_data_dir(const AeroOptions& options) {
     namespace fs = std::filesystem;
     if (!options.data_dir.empty()) return options.data_dir;
     if (const char* env = std::getenv("ASE_DATA_DIR"); env && *env)
         return (fs::path(env) / "aero").string();
-#ifdef ASE_INSTALL_DATA_DIR
-    if (fs::is_directory(ASE_INSTALL_DATA_DIR)) return ASE_INSTALL_DATA_DIR;
-#endif
-#ifdef ASE_SOURCE_DATA_DIR
-    if (fs::is_directory(ASE_SOURCE_DATA_DIR)) return ASE_SOURCE_DATA_DIR;
-#endif
-    throw InvalidInput(
-        "aero data folder not found: set [aero] data_dir or ASE_DATA_DIR (folder with aero/)");
+    const std::vector<std::string> places = installed_aero_data_candidates();
+    std::error_code ec;
+    for (const std::string& p : places)
+        if (fs::is_regular_file(fs::path(p) / "mazelsky_drischler.toml", ec)) return p;
+    std::ostringstream msg;
+    msg << "aero data folder not found: [aero] data_dir is empty, ASE_DATA_DIR is not set, "
+           "and no installed copy (mazelsky_drischler.toml) in ";
+    if (places.empty()) msg << "(binary location unknown)";
+    for (std::size_t i = 0; i < places.size(); ++i) msg << (i ? ", " : "") << places[i];
+    msg << "; set [aero] data_dir (the aero folder) or ASE_DATA_DIR (the folder holding aero/)";
+    throw InvalidInput(msg.str());
 }
 
 AeroSelection select_aero(const ModelData& data, double mach) {

@@ -4,10 +4,13 @@
 #include <array>
 #include <cmath>
 
+#include <Eigen/Eigenvalues>
+
 #include "ase/atmosphere.hpp"
 #include "ase/errors.hpp"
 #include "parallel.hpp"
 #include "root_find.hpp"
+#include "spectral_abscissa.hpp"
 
 namespace ase {
 namespace {
@@ -66,6 +69,114 @@ Sweep p_sweep_speed(const AeroelasticModel& model, double density,
                          [&](double U) { return model.state_space(U, density); }, progress);
 }
 
+namespace {
+
+// M(jω) = C1 (jωI − A)^-1 B1 + D11 of the δq channel, from A's Hessenberg form computed
+// once: A = Q H Qᵀ, so each frequency costs one O(n²) elimination of (jωI − H) (one
+// subdiagonal, partial pivoting between neighbouring rows) instead of an O(n³) LU.
+class DqChannelResponse {
+public:
+    explicit DqChannelResponse(const StateSpace& P) : n_(P.n_states()) {
+        if (!P.A.allFinite()) throw NumericalError("system matrix has non-finite entries");
+        const Eigen::HessenbergDecomposition<Eigen::MatrixXd> hd(P.A);
+        H_ = hd.matrixH();
+        const Eigen::MatrixXd Q = hd.matrixQ();
+        B_ = (Q.transpose() * P.B.leftCols(2)).cast<std::complex<double>>();
+        C_ = (P.C.topRows(2).leftCols(n_) * Q).cast<std::complex<double>>();
+        D_ = P.D.topLeftCorner(2, 2).cast<std::complex<double>>();
+        T_.resize(n_, n_);
+        X_.resize(n_, 2);
+        Y_.resize(n_, 2);
+        swapped_.resize(n_);
+        multiplier_.resize(n_);
+    }
+
+    Eigen::Matrix2cd operator()(double w) {
+        factor(w);
+        X_ = B_;
+        solve(X_);
+        return C_ * X_ + D_;
+    }
+
+    // M(jω) and dM/dω = −j C1 (jωI − A)^-2 B1.
+    std::pair<Eigen::Matrix2cd, Eigen::Matrix2cd> with_derivative(double w) {
+        factor(w);
+        X_ = B_;
+        solve(X_);
+        Y_ = X_;
+        solve(Y_);
+        return {C_ * X_ + D_, std::complex<double>(0.0, -1.0) * (C_ * Y_)};
+    }
+
+private:
+    void factor(double w) {
+        T_ = (-H_).cast<std::complex<double>>();
+        T_.diagonal().array() += std::complex<double>(0.0, w);
+        for (Eigen::Index k = 0; k + 1 < n_; ++k) {
+            swapped_[k] = std::abs(T_(k + 1, k)) > std::abs(T_(k, k));
+            if (swapped_[k]) T_.row(k).tail(n_ - k).swap(T_.row(k + 1).tail(n_ - k));
+            multiplier_[k] = T_(k + 1, k) == 0.0 ? 0.0 : T_(k + 1, k) / T_(k, k);
+            if (multiplier_[k] != 0.0)
+                T_.row(k + 1).tail(n_ - k - 1) -= multiplier_[k] * T_.row(k).tail(n_ - k - 1);
+        }
+    }
+    void solve(Eigen::MatrixXcd& X) const {
+        for (Eigen::Index k = 0; k + 1 < n_; ++k) {
+            if (swapped_[k]) X.row(k).swap(X.row(k + 1));
+            if (multiplier_[k] != 0.0) X.row(k + 1) -= multiplier_[k] * X.row(k);
+        }
+        T_.triangularView<Eigen::Upper>().solveInPlace(X);
+    }
+
+    Eigen::Index n_;
+    Eigen::MatrixXd H_;
+    Eigen::MatrixXcd B_, C_, T_, X_, Y_;
+    Eigen::Matrix2cd D_;
+    std::vector<char> swapped_;
+    Eigen::VectorXcd multiplier_;
+};
+
+// The flutter root of mu_search's bracket followed from the critical eigenvalue at the
+// bracket's secant point: Newton's method on F(δ, ω) = det(I − δ M(jω)) = 0 (δ = q − q0),
+// whose roots are the δ putting an eigenvalue of the closed A at jω. The result is
+// certified by the spectral abscissa (full eigenvalues) on both sides within tol/2.
+// nullopt where the start is a real eigenvalue (ω = 0 makes the Jacobian singular),
+// Newton leaves the bracket or stalls, or the certificate fails: Brent then decides.
+std::optional<double> newton_flutter_root(const DqLft& lft, DqChannelResponse& M,
+                                          detail::CountedFunction& margin,
+                                          const detail::Bracket& br, double tol) {
+    const double lo = std::min(br.a, br.b), hi = std::max(br.a, br.b);
+    const double x0 = std::clamp(br.a - br.fa * (br.b - br.a) / (br.fb - br.fa), lo, hi);
+    const std::complex<double> lam = critical_eigenvalue(lft.closed_a(x0 - lft.q0));
+    if (!(std::abs(lam.imag()) > 1e-6 * std::abs(lam))) return std::nullopt;
+    double d = x0 - lft.q0, w = std::abs(lam.imag());
+    bool converged = false;
+    for (int it = 0; it < 30 && !converged; ++it) {
+        const auto [Mw, dM] = M.with_derivative(w);
+        const std::complex<double> tr = Mw.trace(), det = Mw.determinant();
+        const std::complex<double> ddet = dM(0, 0) * Mw(1, 1) + Mw(0, 0) * dM(1, 1) -
+                                          dM(0, 1) * Mw(1, 0) - Mw(0, 1) * dM(1, 0);
+        const std::complex<double> F = 1.0 - d * tr + d * d * det;
+        const std::complex<double> Fd = -tr + 2.0 * d * det;
+        const std::complex<double> Fw = -d * dM.trace() + d * d * ddet;
+        const double J = Fd.real() * Fw.imag() - Fw.real() * Fd.imag();
+        if (!(std::abs(J) > 0)) return std::nullopt;
+        const double dd = -(F.real() * Fw.imag() - Fw.real() * F.imag()) / J;
+        const double dw = -(Fd.real() * F.imag() - F.real() * Fd.imag()) / J;
+        d += dd;
+        w += dw;
+        if (!std::isfinite(d) || !std::isfinite(w) || lft.q0 + d < lo || lft.q0 + d > hi)
+            return std::nullopt;
+        converged = std::abs(dd) <= 1e-3 * tol;
+    }
+    if (!converged) return std::nullopt;
+    const double x = lft.q0 + d, toward_start = br.a < br.b ? -0.5 * tol : 0.5 * tol;
+    if (!(margin(x + toward_start) < 0 && margin(x - toward_start) >= 0)) return std::nullopt;
+    return x;
+}
+
+}  // namespace
+
 SearchResult mu_search(const DqLft& lft, double q_lo, double q_hi, const SearchOptions& o) {
     check_options(o);
     require(std::isfinite(q_hi) && q_hi >= lft.q0, "search range upper bound q [Pa]", q_hi,
@@ -73,13 +184,24 @@ SearchResult mu_search(const DqLft& lft, double q_lo, double q_hi, const SearchO
     require(std::isfinite(q_lo) && q_lo <= lft.q0, "search range lower bound q [Pa]", q_lo,
             "<= q0 = " + std::to_string(lft.q0));
     require(q_hi > q_lo, "search range width [Pa]", q_hi - q_lo, "> 0");
-    detail::CountedFunction margin([&](double q) { return max_real_part(lft.closed_a(q - lft.q0)); });
-    return detail::two_sided_search(margin, lft.q0, q_lo, q_hi, o, [&](double q) {
+    detail::SpectralAbscissa abscissa;
+    detail::CountedFunction margin([&](double q) { return abscissa(lft.closed_a(q - lft.q0)); });
+    auto crossing = [&](double q) {
         Crossing c = describe(lft.closed_a(q - lft.q0), lft.P.states);
         c.value = c.q = q;
         c.delta_q = q - lft.q0;
         c.speed = lft.speed;
         return c;
+    };
+    if (o.algorithm != SearchAlgorithm::Newton)
+        return detail::two_sided_search(margin, lft.q0, q_lo, q_hi, o, crossing);
+    std::optional<DqChannelResponse> M;  // built at the first bracket
+    return detail::two_sided_search(margin, lft.q0, q_lo, q_hi, o, crossing,
+                                    [&](const detail::Bracket& b) {
+        if (!M) M.emplace(lft.P);
+        if (const auto x = newton_flutter_root(lft, *M, margin, b, o.tolerance)) return *x;
+        return detail::refine_root(margin, b.a, b.b, b.fa, b.fb, o.tolerance,
+                                   SearchAlgorithm::Brent, o.max_iterations);
     });
 }
 
@@ -126,20 +248,9 @@ SearchResult speed_search(const AeroelasticModel& model, double rho, double U0, 
     });
 }
 
-std::optional<RealMuPeak> real_mu_sweep(const DqLft& lft, int sign,
-                                        const std::vector<double>& omegas) {
-    require(sign == 1 || sign == -1, "sign", sign, "+1 or -1");
+RealMuPeaks real_mu_peaks(const DqLft& lft, const std::vector<double>& omegas) {
     require(omegas.size() >= 2, "number of frequencies", static_cast<double>(omegas.size()), ">= 2");
-    const StateSpace& P = lft.P;
-    const auto n = P.n_states();
-    auto M_of = [&](double w) {
-        Eigen::MatrixXcd sI_A = -P.A.cast<std::complex<double>>();
-        sI_A.diagonal().array() += std::complex<double>(0.0, w);
-        const Eigen::MatrixXcd X =
-            sI_A.partialPivLu().solve(P.B.leftCols(2).cast<std::complex<double>>());
-        return Eigen::Matrix2cd(P.C.topRows(2).leftCols(n).cast<std::complex<double>>() * X +
-                                P.D.topLeftCorner(2, 2).cast<std::complex<double>>());
-    };
+    DqChannelResponse M_of(lft.P);
     auto eig2 = [](const Eigen::Matrix2cd& M) {
         const std::complex<double> tr = M.trace(), det = M.determinant();
         const std::complex<double> disc = std::sqrt(tr * tr / 4.0 - det);
@@ -150,12 +261,13 @@ std::optional<RealMuPeak> real_mu_sweep(const DqLft& lft, int sign,
         const auto e = eig2(M_of(w));
         return std::abs(e[0] - ref) <= std::abs(e[1] - ref) ? e[0] : e[1];
     };
-    std::optional<RealMuPeak> best;
+    RealMuPeaks best;
     auto consider = [&](std::complex<double> lambda, double w) {
         const double re = lambda.real();
-        if (re == 0.0 || (re > 0) != (sign > 0)) return;
+        if (re == 0.0) return;
         const double dq = 1.0 / re;
-        if (!best || std::abs(dq) < std::abs(best->delta_q)) best = RealMuPeak{std::abs(re), dq, w};
+        std::optional<RealMuPeak>& b = re > 0 ? best.positive : best.negative;
+        if (!b || std::abs(dq) < std::abs(b->delta_q)) b = RealMuPeak{std::abs(re), dq, w};
     };
     auto prev = eig2(M_of(omegas[0]));
     for (const auto& l : prev)
@@ -182,6 +294,13 @@ std::optional<RealMuPeak> real_mu_sweep(const DqLft& lft, int sign,
         prev = cur;
     }
     return best;
+}
+
+std::optional<RealMuPeak> real_mu_sweep(const DqLft& lft, int sign,
+                                        const std::vector<double>& omegas) {
+    require(sign == 1 || sign == -1, "sign", sign, "+1 or -1");
+    const RealMuPeaks p = real_mu_peaks(lft, omegas);
+    return sign > 0 ? p.positive : p.negative;
 }
 
 std::optional<FlutterSpeed> flutter_speed_iterative(const AeroelasticModel& model, double rho,

@@ -77,4 +77,22 @@ std::pair<std::optional<Bracket>, int> scan_first_crossing(CountedFunction& f, d
     return {first, changes};
 }
 
+std::vector<GridCrossing> grid_sign_changes(CountedFunction& f, const std::vector<double>& xs,
+                                            double tol, SearchAlgorithm algorithm,
+                                            int max_iterations, double& f_first, double& f_last) {
+    if (xs.size() < 2) throw InvalidInput("sign-change search needs at least two grid points");
+    std::vector<GridCrossing> out;
+    double xp = xs[0], fp = f(xs[0]);
+    f_first = fp;
+    for (std::size_t i = 1; i < xs.size(); ++i) {
+        const double fx = f(xs[i]);
+        if ((fx >= 0) != (fp >= 0))
+            out.push_back({refine_root(f, xp, xs[i], fp, fx, tol, algorithm, max_iterations), fp});
+        xp = xs[i];
+        fp = fx;
+    }
+    f_last = fp;
+    return out;
+}
+
 }  // namespace ase::detail

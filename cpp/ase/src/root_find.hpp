@@ -45,11 +45,24 @@ std::pair<std::optional<Bracket>, int> scan_first_crossing(CountedFunction& f, d
                                                            double f0, double x_end, int points,
                                                            bool count_all);
 
+// One sign change of f between neighbouring grid points, refined.
+struct GridCrossing {
+    double x;         // the refined root
+    double f_before;  // f at the grid point on the start side of the root
+};
+
+// Every sign change of f along the grid xs (monotonic, either direction), each refined
+// by refine_root to tol; the values of f at both ends are returned through f_first and
+// f_last (xs needs at least two points).
+std::vector<GridCrossing> grid_sign_changes(CountedFunction& f, const std::vector<double>& xs,
+                                            double tol, SearchAlgorithm algorithm,
+                                            int max_iterations, double& f_first, double& f_last);
+
 // Both directions of a first-crossing search of margin(x) from x0 on [lo, hi].
-// `describe` turns a root into a Crossing.
-template <class Describe>
+// `describe` turns a root into a Crossing; `refine` turns a scan's bracket into a root.
+template <class Describe, class Refine>
 SearchResult two_sided_search(CountedFunction& margin, double x0, double lo, double hi,
-                              const SearchOptions& o, Describe describe) {
+                              const SearchOptions& o, Describe describe, Refine refine) {
     SearchResult r;
     r.lo = lo;
     r.hi = hi;
@@ -65,15 +78,22 @@ SearchResult two_sided_search(CountedFunction& margin, double x0, double lo, dou
             scan_first_crossing(margin, x0, f0, end, o.scan_points, o.count_crossings);
         changes = n;
         if (!bracket) return;
-        const double x = refine_root(margin, bracket->a, bracket->b, bracket->fa,
-                                             bracket->fb, o.tolerance, o.algorithm,
-                                             o.max_iterations);
-        out = describe(x);
+        out = describe(refine(*bracket));
     };
     one_side(hi, r.upper, r.upper_crossings);
     one_side(lo, r.lower, r.lower_crossings);
     r.evaluations = margin.count();
     return r;
+}
+
+// The same with each bracket refined by refine_root (o.algorithm; Newton acts as Brent).
+template <class Describe>
+SearchResult two_sided_search(CountedFunction& margin, double x0, double lo, double hi,
+                              const SearchOptions& o, Describe describe) {
+    return two_sided_search(margin, x0, lo, hi, o, describe, [&](const Bracket& b) {
+        return refine_root(margin, b.a, b.b, b.fa, b.fb, o.tolerance, o.algorithm,
+                           o.max_iterations);
+    });
 }
 
 }  // namespace ase::detail

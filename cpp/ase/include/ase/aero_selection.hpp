@@ -47,7 +47,14 @@ struct AeroSelection {
 AeroSelection select_aero(const ModelData& data, double mach);
 
 // Folder of the bundled aero tables: options.data_dir if set, else $ASE_DATA_DIR/aero,
-// else the installed share/ase/aero, else the source tree's data/aero.
+// else the first of installed_aero_data_candidates() holding the tables. No path is
+// compiled in; throws InvalidInput naming every place tried.
 std::string aero_data_dir(const AeroOptions& options);
+
+// Where an installed engine keeps its aero tables, found at run time from the binary
+// holding this library (the executable or the shared object, e.g. the Python module):
+// <prefix>/share/ase/aero beside <prefix>/bin or <prefix>/lib, and data/aero beside
+// the binary (the Python package layout, asecli/_core*.so and asecli/data/aero).
+std::vector<std::string> installed_aero_data_candidates();
 
 }  // namespace ase

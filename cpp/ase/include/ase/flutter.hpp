@@ -31,7 +31,11 @@ struct Crossing {
     std::string mode;          // label of the critical mode
 };
 
-enum class SearchAlgorithm { Bisection, Brent };
+// Newton: mu_search follows the critical eigenvalue from the scan's bracket by Newton's
+// method on det(I − δq M(jω)) = 0 (one eigen-decomposition to start, two to certify the
+// sign change within the tolerance) and falls back on Brent where that fails; the other
+// searches, which have no δq LFT, use Brent for it.
+enum class SearchAlgorithm { Bisection, Brent, Newton };
 
 struct SearchOptions {
     double tolerance = 0.01;   // on the varied quantity (Pa or m/s)
@@ -77,6 +81,11 @@ struct RealMuPeak {
 };
 std::optional<RealMuPeak> real_mu_sweep(const DqLft& lft, int sign,
                                         const std::vector<double>& omegas);
+// Both signs from one sweep (the same frequency responses serve both).
+struct RealMuPeaks {
+    std::optional<RealMuPeak> positive, negative;  // smallest δq > 0 and δq < 0
+};
+RealMuPeaks real_mu_peaks(const DqLft& lft, const std::vector<double>& omegas);
 
 // Flutter speed at fixed density by the source's iteration (spec 02 §2.5):
 // U_{j+1} = sqrt(2 q_j / rho) with q_j from the μ-method at U_j; relaxation

@@ -29,7 +29,8 @@ struct MatchOptions {
     double relaxation = 0.8;         // of the iteration, as in the flutter-speed iteration
     int max_iterations = 100;
     int scan_points = 16;            // coarse altitude scan bracketing the match point
-    SearchOptions search;            // μ-searches in q at each airspeed
+    // μ-searches in q at each airspeed: 0.01 Pa, the flutter root tracked by Newton.
+    SearchOptions search{0.01, 16, true, SearchAlgorithm::Newton, 200};
 };
 
 // Flutter q at airspeed U by the nominal μ-method on (0, q_hi]; nullopt if none.

@@ -1,0 +1,37 @@
+"""``asecli`` command line (spec 06 §6.4): parse, validate, call the library, print.
+
+Exit codes: 0 success, 2 bad input, 3 numerical failure. Results go to stdout
+(``--json``: JSON only); messages and progress bars to stderr.
+
+One module per command group registers its subcommands (``register(sub)``), each
+with ``set_defaults(func=...)``; this module builds the parser from the groups in the
+order of ``asecli --help`` and runs the chosen command.
+"""
+from __future__ import annotations
+
+import sys
+
+from . import openloop, runner, simulate, synthesis
+from .common import RAW, Parser, run
+
+GROUPS = (openloop, synthesis, simulate, runner)
+
+
+def build_parser() -> Parser:
+    """The ``asecli`` parser with every command group's subcommands."""
+    p = Parser(prog="asecli", description="Aeroservoelastic analysis of all-movable fins: "
+               "flutter searches, sweeps, envelopes and freeplay LCO.",
+               formatter_class=RAW,
+               epilog="Run 'asecli COMMAND --help' for the options and examples of a command.")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=Parser)
+    for group in GROUPS:
+        group.register(sub)
+    return p
+
+
+def main(argv=None) -> int:
+    return run(build_parser().parse_args(argv))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

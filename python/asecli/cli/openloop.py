@@ -1,0 +1,295 @@
+"""Open-loop commands: ``flutter``, ``sweep``, ``envelope``, ``matchpoint``, ``lco`` and
+``study``."""
+from __future__ import annotations
+
+from ..defaults import FLUTTER_TOLERANCE, FREEPLAYS_DEG, MATCHPOINT_ALTITUDE_RANGE
+from .common import (add_command, condition, degrees, emit, examples, flight_options, load,
+                     output_options, progress_bar)
+
+AERO_VALIDITY = """validity of the aerodynamic models:
+  steady, quasi-steady, incompressible  incompressible theory (M < 0.3 strictly;
+                                        speed searches stop at M 0.8 by default)
+  compressible, indicial = auto         Mazelsky-Drischler tables at M 0.5/0.6/0.7,
+                                        generic subsonic (Leishman) for 0 < M <= 0.8,
+                                        supersonic linear theory for M >= 1.2;
+                                        0.8 < M < 1.2 (transonic) is refused
+  piston                                first-order piston theory, M >= 1.2
+                                        (warned below M 1.6)
+  A compressible model's --altitude/--mach also selects its aerodynamics."""
+
+
+def register(sub):
+    f = add_command(sub, "flutter", cmd_flutter,
+                    help="first instability above/below the flight point",
+                    epilog=examples(
+                        "asecli flutter data/models/model1.toml --json",
+                        "asecli flutter data/models/model1.toml --vary speed --method pk",
+                        "asecli flutter data/models/model1.toml --speed 20 --density 1.225 "
+                        "--range 0 3000",
+                        "asecli flutter data/models/model2.toml --altitude 0 --mach 0.6 "
+                        "--method pk") + "\n" + AERO_VALIDITY)
+    f.add_argument("model")
+    flight_options(f)
+    f.add_argument("--vary", choices=("q", "speed"), default="q",
+                   help="q: dynamic pressure at fixed airspeed; speed: airspeed at fixed density")
+    f.add_argument("--method", choices=("mu", "p", "pk", "k"), default="mu")
+    f.add_argument("--range", nargs=2, type=float, metavar=("LO", "HI"),
+                   help="bounds of the varied quantity (absolute q [Pa] or speed [m/s])")
+    f.add_argument("--tolerance", type=float, default=FLUTTER_TOLERANCE,
+                   help="on the varied quantity")
+    f.add_argument("--algorithm", choices=("brent", "bisection"), default="brent")
+    f.add_argument("--json", action="store_true")
+
+    s = add_command(sub, "sweep", cmd_sweep, help="p-method eigenvalue sweep with mode tracking",
+                    epilog=examples(
+                        "asecli sweep data/models/model1.toml --vary q --start 0 --stop 1000 "
+                        "--points 1001 --plot s.png",
+                        "asecli sweep data/models/model1.toml --vary speed --start 5 --stop 40 "
+                        "--points 200 --csv s.csv"))
+    s.add_argument("model")
+    flight_options(s)
+    s.add_argument("--vary", choices=("q", "speed"), required=True)
+    s.add_argument("--start", type=float, required=True, help="absolute q [Pa] or speed [m/s]")
+    s.add_argument("--stop", type=float, required=True)
+    s.add_argument("--points", type=int, default=1001)
+    s.add_argument("--plot", metavar="FILE")
+    s.add_argument("--csv", metavar="FILE")
+    s.add_argument("--json", action="store_true")
+    s.add_argument("--quiet", action="store_true", help="no progress bar")
+
+    e = add_command(sub, "envelope", cmd_envelope, help="flutter envelope (altitude vs airspeed)",
+                    epilog=examples(
+                        "asecli envelope data/models/model1.toml --plot env.png",
+                        "asecli envelope data/models/model1.toml --alt-min -30000 --alt-max "
+                        "20000 --alt-step 5000 --json"))
+    e.add_argument("model")
+    e.add_argument("--alt-min", type=float, default=-20000.0, help="[m]")
+    e.add_argument("--alt-max", type=float, default=20000.0, help="[m]")
+    e.add_argument("--alt-step", type=float, default=2000.0, help="[m]")
+    e.add_argument("--mach", type=float, nargs="+",
+                   help="Mach lines of a compressible/piston model (default: the model's Mach)")
+    e.add_argument("--plot", metavar="FILE")
+    output_options(e)
+
+    lo, hi = MATCHPOINT_ALTITUDE_RANGE
+    mp = add_command(sub, "matchpoint", cmd_matchpoint,
+                     help="match point (Mach, altitude, speed) at fixed Mach",
+                     epilog=examples("asecli matchpoint data/models/model2.toml --mach 0.6 --json",
+                                     "asecli matchpoint data/models/model3.toml --mach 1.2"))
+    mp.add_argument("model")
+    mp.add_argument("--mach", type=float, help="Mach number (default: the model's)")
+    mp.add_argument("--alt-min", type=float, default=lo,
+                    help=f"[m]; below 0 is the ISA continuation (default {lo:g})")
+    mp.add_argument("--alt-max", type=float, default=hi, help=f"[m] (default {hi:g})")
+    mp.add_argument("--json", action="store_true")
+
+    c = add_command(sub, "lco", cmd_lco, help="describing-function LCO search for pitch freeplay",
+                    epilog=examples(
+                        "asecli lco data/models/model1.toml --q 500 --freeplay-deg 0.2 --json",
+                        "asecli lco data/models/model1.toml --q 500 --freeplay-deg 0.1 "
+                        "--plot keq.png",
+                        "asecli lco data/models/model1.toml --q-sweep 200 700 26 --freeplay-deg "
+                        f"{degrees(FREEPLAYS_DEG)} --plot a.png"))
+    c.add_argument("model")
+    flight_options(c)
+    grp = c.add_mutually_exclusive_group(required=True)
+    grp.add_argument("--q", type=float, help="dynamic pressure [Pa] at the flight-point airspeed")
+    grp.add_argument("--q-sweep", nargs=3, type=float, metavar=("LO", "HI", "N"),
+                     help="LCO amplitude vs q on N points")
+    c.add_argument("--freeplay-deg", type=float, nargs="+", required=True,
+                   help="freeplay half-width δ [deg] (total gap 2δ)")
+    c.add_argument("--plot", metavar="FILE")
+    output_options(c)
+
+    st = add_command(sub, "study", cmd_study,
+                     help="complete flutter study of a model, plots and report",
+                     epilog=examples(
+                         "asecli study data/models/model1.toml --out out/model1",
+                         "asecli study data/models/model2.toml --mach 0.5 0.6 0.7 --out "
+                         "out/model2"))
+    st.add_argument("model")
+    st.add_argument("--out", required=True, metavar="DIR")
+    st.add_argument("--mach", type=float, nargs="+",
+                    help="Mach numbers of a compressible model's study (default: the model's)")
+    st.add_argument("--quiet", action="store_true")
+
+
+def _fmt_instability(tag, x, unit_q="Pa"):
+    if x is None:
+        return f"{tag}: none in range"
+    return (f"{tag}: q = {x['q']:.2f} {unit_q} (δq = {x['delta_q']:+.2f}), U = {x['speed']:.3f} "
+            f"m/s, f = {x['frequency_hz']:.4f} Hz, mode {x['mode']}")
+
+
+def cmd_flutter(a):
+    from ..engine.flutter import flutter
+
+    m = load(a.model, a.command, a.altitude, a.mach)
+    r = flutter(m, vary=a.vary, method=a.method, condition=condition(m, a), range=a.range,
+                tolerance=a.tolerance, algorithm=a.algorithm).to_dict()
+    text = "\n".join([f"{r['model']} ({r['regime']}: {r['aero']}), method {r['method']}, "
+                      f"vary {r['vary']}: "
+                      f"start U = {r['speed']:.3f} m/s, ρ = {r['density']:.5g} kg/m³, "
+                      f"q0 = {r['q0']:.2f} Pa, range {r['range'][0]:.6g}…{r['range'][1]:.6g}",
+                      _fmt_instability("upper", r["upper"]), _fmt_instability("lower", r["lower"])]
+                     + [f"note: {n}" for n in r["notes"]])
+    emit(r, a.json, text)
+
+
+def cmd_sweep(a):
+    from ..engine.flutter import sweep
+
+    m = load(a.model, a.command, a.altitude, a.mach)
+    r = sweep(m, vary=a.vary, start=a.start, stop=a.stop, points=a.points,
+              condition=condition(m, a), progress=progress_bar(a))
+    if a.plot:
+        from ..report.plots import plot_sweep
+
+        plot_sweep(r, a.plot)
+    if a.csv:
+        _write_sweep_csv(r, a.csv)
+    d = r.to_dict()
+    fl = d["flutter"]
+    text = (f"{len(r.values)} points, {len(r.modes)} modes ({', '.join(x.label for x in r.modes)}); "
+            + ("first damping zero crossing: " + _fmt_instability("flutter", fl)[9:]
+               if fl else "no damping zero crossing in the sweep"))
+    emit(d, a.json, text)
+
+
+def _write_sweep_csv(r, path):
+    import csv
+
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        unit = "q_Pa" if r.vary == "q" else "speed_m_s"
+        header = [unit]
+        for i, m in enumerate(r.modes):
+            header += [f"mode{i}_{m.label}_frequency_hz", f"mode{i}_{m.label}_damping_ratio",
+                       f"mode{i}_{m.label}_real", f"mode{i}_{m.label}_imag"]
+        w.writerow(header)
+        for j, x in enumerate(r.values):
+            row = [x]
+            for m in r.modes:
+                row += [m.frequency_hz[j], m.damping_ratio[j], m.eigenvalues[j].real,
+                        m.eigenvalues[j].imag]
+            w.writerow(row)
+
+
+def cmd_envelope(a):
+    import numpy as np
+
+    from ..errors import InvalidInput
+
+    m = load(a.model, a.command)
+    if a.mach and not m.compressible:
+        raise InvalidInput(f"envelope --mach needs Mach-dependent aerodynamics (regime "
+                           f"compressible or piston); {a.model} has regime {m.regime}")
+    if not (a.alt_step > 0 and a.alt_max >= a.alt_min):
+        raise InvalidInput(f"--alt-min {a.alt_min} --alt-max {a.alt_max} --alt-step {a.alt_step}:"
+                           " need alt-min <= alt-max and alt-step > 0")
+    alts = np.arange(a.alt_min, a.alt_max + 0.5 * a.alt_step, a.alt_step)
+    if m.compressible:
+        from ..engine.matchpoint import mach_envelope
+
+        r = mach_envelope(m, a.mach or [m.mach], alts, progress=progress_bar(a))
+        if a.plot:
+            from ..report.plots import plot_mach_envelope
+
+            plot_mach_envelope(r, a.plot)
+        lines = []
+        for ln in r.lines:
+            mp = ln["match"]
+            lines.append(f"M {ln['mach']:g} ({ln['aero']['description']}): "
+                         + (f"match point {mp['altitude']:.0f} m, U = {mp['speed']:.2f} m/s, "
+                            f"q = {mp['q']:.0f} Pa, f = {mp['frequency_hz']:.3f} Hz"
+                            if mp["altitude"] is not None else "no match point in range"))
+            lines += [f"  {p['altitude']:9.0f} m  U = {p['speed']:8.2f} m/s  q = {p['q']:10.1f} Pa"
+                      f"  f = {p['frequency_hz']:.3f} Hz" for p in ln["points"]]
+        emit(r.to_dict(), a.json, "\n".join(lines))
+        return
+    from ..engine.flutter import envelope
+
+    r = envelope(m, alts, progress=progress_bar(a))
+    if a.plot:
+        from ..report.plots import plot_envelope
+
+        plot_envelope(r, a.plot)
+    lines = [f"{p['altitude']:9.0f} m  U = {p['speed']:8.3f} m/s  q = {p['q']:9.2f} Pa  "
+             f"f = {p['frequency_hz']:.3f} Hz  M = {p['mach']:.3f}" for p in r.points]
+    emit(r.to_dict(), a.json, "\n".join(lines))
+
+
+def cmd_matchpoint(a):
+    from ..engine.matchpoint import matchpoint
+
+    m = load(a.model, a.command)
+    r = matchpoint(m, a.mach, altitude_range=(a.alt_min, a.alt_max)).to_dict()
+    if r["altitude"] is None:
+        text = f"{r['model']} M {r['mach']:g}: " + "; ".join(r["notes"])
+    else:
+        text = "\n".join(
+            [f"{r['model']} M {r['mach']:g} ({r['aero']['description']}): match point at "
+             f"{r['altitude']:.1f} m, U = {r['speed']:.3f} m/s, ρ = {r['density']:.5g} kg/m³, "
+             f"q = {r['q']:.1f} Pa, f = {r['frequency_hz']:.4f} Hz, mode {r['mode']}",
+             f"iteration {r['iteration']['altitude']:.1f} m in {r['iteration']['iterations']} "
+             f"steps; root solve {r['root']['altitude']:.1f} m; agreement "
+             f"{r['agreement_m']:.2f} m"] + [f"note: {n}" for n in r["notes"]])
+    emit(r, a.json, text)
+
+
+def cmd_lco(a):
+    from ..engine.lco import keq_scan, lco, lco_vs_q
+    from ..errors import InvalidInput
+
+    m = load(a.model, a.command, a.altitude, a.mach)
+    cond = condition(m, a)
+    if a.q is not None:
+        if len(a.freeplay_deg) != 1:
+            raise InvalidInput("--q takes one --freeplay-deg value (use --q-sweep for several)")
+        r = lco(m, a.q, a.freeplay_deg[0], condition=cond).to_dict()
+        if a.plot:
+            from ..report.plots import plot_keq_scan
+
+            plot_keq_scan(keq_scan(m, a.q, condition=cond), m.data.structure.k_alpha, a.plot,
+                          title=f"{m.name}: modes vs k_eq at q = {a.q:g} Pa")
+        lines = [f"q = {r['q']:.2f} Pa, freeplay ±{r['freeplay_deg']}°: {len(r['lco'])} LCO(s)"]
+        lines += [f"  {'stable' if b['stable'] else 'unstable'} LCO: k_eq = {b['k_eq']:.4g} N m/rad,"
+                  f" f = {b['frequency_hz']:.4f} Hz, amplitude {b['amplitude_deg']:.4f}° "
+                  f"(pitch {b['pitch_amplitude_deg']:.4f}°)" for b in r["lco"]]
+        if r["linear_unstable"]:
+            lines.append("note: the linear system (no freeplay) is unstable at this q")
+        emit(r, a.json, "\n".join(lines))
+        return
+    lo, hi, n = a.q_sweep
+    if not (n >= 2 and float(n).is_integer() and 0 <= lo < hi):
+        raise InvalidInput(f"--q-sweep {lo} {hi} {n}: need 0 <= LO < HI and an integer N >= 2")
+    import numpy as np
+
+    qs = np.linspace(lo, hi, int(n))
+    curves = lco_vs_q(m, qs, a.freeplay_deg, condition=cond, progress=progress_bar(a))
+    if a.plot:
+        from ..report.plots import plot_lco_curves
+
+        plot_lco_curves(curves, a.plot, title=f"{m.name}: DF LCO amplitude vs q")
+    d = {"model": m.name, "speed": cond.speed, "curves": [c.to_dict() for c in curves]}
+    lines = [f"freeplay {c.freeplay_deg}°: stable LCO at {sum(bool(x) for x in c.amplitude_deg)}"
+             f" of {len(c.q)} q values" for c in curves]
+    emit(d, a.json, "\n".join(lines))
+
+
+def cmd_study(a):
+    from ..engine.model import load_model
+    from ..errors import InvalidInput
+
+    if load_model(a.model).compressible:
+        from ..studies.mach_study import run_mach_study
+
+        out = run_mach_study(a.model, a.mach, a.out, quiet=a.quiet)
+    elif a.mach:
+        raise InvalidInput(f"study --mach needs a compressible model; {a.model} is "
+                           "incompressible")
+    else:
+        from ..studies.study import run_study
+
+        out = run_study(a.model, a.out, quiet=a.quiet)
+    print(f"report written to {out}")

@@ -1,0 +1,30 @@
+"""Defaults shared by the library, the case runner and the CLI: one place each.
+
+SI units (Pa, m, s, Hz) except where the name says degrees.
+"""
+from __future__ import annotations
+
+# Freeplay half-widths of the LCO studies and sweeps [deg].
+FREEPLAYS_DEG = (0.05, 0.1, 0.2, 0.4)
+# Dynamic pressures of the closed-loop step runs of an incompressible case [Pa].
+STEP_Q = (0.0, 4000.0)
+# Sample rate of the digital controller and of recorded simulation outputs [Hz].
+SAMPLE_RATE_HZ = 2500.0
+# Tolerance of a flutter search on the varied quantity (q or speed).
+FLUTTER_TOLERANCE = 0.01
+# Searched altitudes of a match point [m]; below 0 is the ISA continuation.
+MATCHPOINT_ALTITUDE_RANGE = (-35000.0, 40000.0)
+# Searched absolute q of the q-method study's instability limits [Pa].
+QSTUDY_Q_RANGE = (-20000.0, 30000.0)
+# Frequencies of each mu sweep of the robust flutter search.
+MU_GRID_POINTS = 120
+# Wall-time limit of one synthesis worker [s]: a single design, and in the case runner.
+SYNTHESIS_TIMEOUT_S = 300.0
+RUNNER_TIMEOUT_S = 600.0
+# Time simulation: run length [s], moment pulse length [ms], CVODE tolerances and the
+# CVODE step limit per output interval.
+SIM_T_END_S = 10.0
+PULSE_MS = 10.0
+SIM_RTOL = 1e-8
+SIM_ATOL = 1e-10
+SIM_MAX_STEPS = 100000

@@ -1,0 +1,279 @@
+"""Flutter searches, sweeps and envelopes (spec 02 §2.2–2.5) on engine models.
+
+Every function returns a dataclass whose ``to_dict()`` is the JSON contract of
+spec 06 §6.4. SI units: q [Pa], speed [m/s], density [kg/m^3], frequency [Hz].
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Callable, Optional, Sequence
+
+import numpy as np
+
+from .. import _core
+from ..errors import InvalidInput
+from ..engine.model import FlightCondition, Model
+
+__all__ = [
+    "Instability", "FlutterResult", "ModeTrace", "SweepResult", "EnvelopeResult",
+    "flutter", "default_range", "sweep", "envelope", "divergence",
+]
+
+METHODS = ("mu", "p", "pk", "k")
+VARIES = ("q", "speed")
+# Incompressible theory is a subsonic model; speed searches stop at M 0.8 by default.
+MAX_DEFAULT_MACH = 0.8
+
+
+@dataclasses.dataclass
+class Instability:
+    """A stability boundary: where the critical eigenvalue crosses the imaginary axis."""
+
+    q: float
+    delta_q: float
+    speed: float
+    frequency_hz: float
+    mode: str
+
+    @classmethod
+    def from_core(cls, c, q0: float) -> "Instability":
+        return cls(q=c.q, delta_q=c.q - q0, speed=c.speed, frequency_hz=c.frequency_hz,
+                   mode=c.mode)
+
+
+@dataclasses.dataclass
+class FlutterResult:
+    model: str
+    regime: str
+    method: str
+    vary: str
+    speed: float
+    density: float
+    q0: float
+    range: tuple
+    upper: Optional[Instability]
+    lower: Optional[Instability]
+    crossings: dict
+    unstable_at_start: bool
+    notes: list
+    mach: float = 0.0     # of the aerodynamics (0: incompressible)
+    aero: str = ""        # which aerodynamic model was used
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+def default_range(model: Model, vary: str, cond: FlightCondition) -> tuple:
+    """Physically meaningful search range of the varied quantity.
+
+    ``q``: from vacuum to the densest ISA air at the given airspeed.
+    ``speed``: from 1 % of the start speed to Mach 0.8 at the density's ISA altitude
+    (incompressible), or to 4 times the start speed (compressible: the aerodynamics are
+    held at the model's Mach, so the bound is not a Mach limit).
+    """
+    if vary == "q":
+        rho_max = _core.isa(_core.ISA_MIN_ALTITUDE).density
+        return (0.0, 0.5 * rho_max * cond.speed**2)
+    if model.compressible:
+        return (0.01 * cond.speed, 4.0 * cond.speed)
+    altitude = _core.altitude_from_density(cond.density)
+    return (0.01 * cond.speed, MAX_DEFAULT_MACH * _core.isa(altitude).speed_of_sound)
+
+
+def _options(tolerance, scan_points, algorithm) -> "_core.SearchOptions":
+    o = _core.SearchOptions()
+    o.tolerance = tolerance
+    o.scan_points = scan_points
+    o.algorithm = getattr(_core.SearchAlgorithm, algorithm)
+    return o
+
+
+def _check_range(rng, vary, start):
+    lo, hi = (float(x) for x in rng)
+    if not (math.isfinite(lo) and math.isfinite(hi)) or hi <= lo:
+        raise InvalidInput(f"--range {lo} {hi}: must be an increasing pair of finite numbers")
+    if not lo <= start <= hi:
+        unit = "Pa" if vary == "q" else "m/s"
+        raise InvalidInput(f"--range {lo} {hi}: must contain the start value {start:.6g} {unit}")
+    if vary == "speed" and lo <= 0:
+        raise InvalidInput(f"--range {lo} {hi}: speeds must be > 0")
+    return lo, hi
+
+
+def flutter(model: Model, *, vary: str = "q", method: str = "mu",
+            condition: Optional[FlightCondition] = None, range: Optional[Sequence[float]] = None,
+            tolerance: float = 0.01, scan_points: int = 16,
+            algorithm: str = "brent") -> FlutterResult:
+    """First instabilities above and below the start point.
+
+    Parameters
+    ----------
+    vary : {"q", "speed"}
+        ``q``: dynamic pressure at fixed airspeed (density varies);
+        ``speed``: airspeed at fixed density.
+    method : {"mu", "p", "pk", "k"}
+        ``mu``: nominal μ-method on the δq LFT (vary q) or the source's
+        flutter-speed iteration (vary speed); ``p``: p-method, model rebuilt at each
+        point; ``pk``/``k``: exact Theodorsen frequency-domain methods.
+    range : (lo, hi)
+        Bounds of the varied quantity (absolute q [Pa] or speed [m/s]).
+    """
+    if vary not in VARIES:
+        raise InvalidInput(f"vary = {vary!r}: must be one of {', '.join(VARIES)}")
+    if method not in METHODS:
+        raise InvalidInput(f"method = {method!r}: must be one of {', '.join(METHODS)}")
+    if algorithm not in ("brent", "bisection"):
+        raise InvalidInput(f"algorithm = {algorithm!r}: must be brent or bisection")
+    if method in ("pk", "k") and model.regime in ("steady", "quasi-steady"):
+        raise InvalidInput(f"method {method} uses the exact unsteady aerodynamics "
+                           f"(Theodorsen or indicial); model has regime {model.regime}")
+    cond = condition or model.flight()
+    start = cond.q if vary == "q" else cond.speed
+    lo, hi = _check_range(range if range is not None else default_range(model, vary, cond),
+                          vary, start)
+    opts = _options(tolerance, scan_points, algorithm)
+    eng = model.engine
+    notes = list(model.warnings)
+    if model.compressible and vary == "speed":
+        notes.append(f"aerodynamics held at M {model.mach:g} while the speed varies "
+                     "(non-matched); use matchpoint for Mach-consistent points")
+    if vary == "q" and lo < 0:
+        notes.append("negative q is a mathematical continuation (negative density)")
+    if method == "mu" and vary == "speed":
+        r = _iterate_speed(eng, cond, lo, hi)
+        upper = r and Instability(q=r.q, delta_q=r.q - cond.q, speed=r.speed,
+                                  frequency_hz=r.frequency_hz, mode=r.mode)
+        if r:
+            notes.append(f"flutter-speed iteration converged in {r.iterations} steps")
+        return FlutterResult(model.name, model.regime, method, vary, cond.speed, cond.density,
+                             cond.q, (lo, hi), upper, None, {"upper": int(bool(upper)),
+                                                             "lower": 0}, False, notes,
+                             model.mach, model.aero.description)
+    if method == "mu":
+        res = _core.mu_search(eng.dq_lft(cond.speed, cond.q), lo, hi, opts)
+    elif method == "p":
+        res = (_core.q_search_rebuild(eng, cond.speed, cond.q, lo, hi, opts) if vary == "q" else
+               _core.speed_search(eng, cond.density, cond.speed, lo, hi, opts))
+    else:
+        fn = _core.pk_flutter if method == "pk" else _core.k_flutter
+        fixed = cond.speed if vary == "q" else cond.density
+        res = fn(eng, vary == "speed", fixed, start, lo, hi, opts)
+    if res.upper_crossings > 1 or res.lower_crossings > 1:
+        notes.append(f"more than one stability boundary in range (upper side: "
+                     f"{res.upper_crossings}, lower side: {res.lower_crossings}); "
+                     "the first from the start point is reported")
+    if res.unstable_at_start:
+        notes.append("the start point itself is unstable")
+    conv = lambda c: c and Instability.from_core(c, cond.q)  # noqa: E731
+    return FlutterResult(model.name, model.regime, method, vary, cond.speed, cond.density, cond.q,
+                         (lo, hi), conv(res.upper), conv(res.lower),
+                         {"upper": res.upper_crossings, "lower": res.lower_crossings},
+                         res.unstable_at_start, notes, model.mach, model.aero.description)
+
+
+def _iterate_speed(eng, cond, lo, hi):
+    opts = _core.IterationOptions()
+    r = _core.flutter_speed_iterative(eng, cond.density, cond.speed, opts)
+    return r if r is not None and lo <= r.speed <= hi else None
+
+
+@dataclasses.dataclass
+class ModeTrace:
+    label: str
+    eigenvalues: np.ndarray  # complex [1/s], one per sweep value
+
+    @property
+    def frequency_hz(self) -> np.ndarray:
+        return np.abs(self.eigenvalues.imag) / (2 * np.pi)
+
+    @property
+    def damping_ratio(self) -> np.ndarray:
+        mag = np.abs(self.eigenvalues)
+        return np.where(mag > 0, -self.eigenvalues.real / np.where(mag > 0, mag, 1), 0.0)
+
+
+@dataclasses.dataclass
+class SweepResult:
+    model: str
+    vary: str
+    speed: Optional[float]    # fixed airspeed (vary q)
+    density: Optional[float]  # fixed density (vary speed)
+    values: np.ndarray
+    modes: list
+    flutter: Optional[Instability]
+
+    def to_dict(self) -> dict:
+        return {
+            "model": self.model, "vary": self.vary, "speed": self.speed, "density": self.density,
+            "values": self.values.tolist(),
+            "modes": [{"label": m.label, "frequency_hz": m.frequency_hz.tolist(),
+                       "damping_ratio": m.damping_ratio.tolist(),
+                       "real": m.eigenvalues.real.tolist(), "imag": m.eigenvalues.imag.tolist()}
+                      for m in self.modes],
+            "flutter": dataclasses.asdict(self.flutter) if self.flutter else None,
+            "negative_q_is_continuation": bool(self.vary == "q" and self.values.min() < 0),
+        }
+
+
+def sweep(model: Model, *, vary: str, start: float, stop: float, points: int,
+          condition: Optional[FlightCondition] = None,
+          progress: Optional[Callable[[int, int], None]] = None) -> SweepResult:
+    """p-method sweep with mode tracking; the first damping zero crossing from
+    ``start`` is refined by a root solve (not read off the grid)."""
+    if vary not in VARIES:
+        raise InvalidInput(f"vary = {vary!r}: must be one of {', '.join(VARIES)}")
+    if not (isinstance(points, int) and points >= 2):
+        raise InvalidInput(f"--points {points}: must be an integer >= 2")
+    if not (math.isfinite(start) and math.isfinite(stop)) or stop <= start:
+        raise InvalidInput(f"--start {start} --stop {stop}: need start < stop")
+    cond = condition or model.flight()
+    values = np.linspace(start, stop, points)
+    eng = model.engine
+    if vary == "q":
+        lft = eng.dq_lft(cond.speed, start)
+        s = _core.p_sweep_q(lft, values.tolist(), progress)
+        res = _core.mu_search(lft, start, stop)
+        fixed = dict(speed=cond.speed, density=None)
+    else:
+        if start <= 0:
+            raise InvalidInput(f"--start {start}: speeds must be > 0")
+        s = _core.p_sweep_speed(eng, cond.density, values.tolist(), progress)
+        res = _core.speed_search(eng, cond.density, start, start, stop)
+        fixed = dict(speed=None, density=cond.density)
+    modes = [ModeTrace(m.label, np.asarray(m.eigenvalues)) for m in s.modes]
+    q0 = start if vary == "q" else cond.q
+    return SweepResult(model.name, vary, values=values, modes=modes,
+                       flutter=res.upper and Instability.from_core(res.upper, q0), **fixed)
+
+
+@dataclasses.dataclass
+class EnvelopeResult:
+    model: str
+    regime: str
+    points: list  # dicts: altitude, density, speed, q, frequency_hz, mach
+    speed_range: tuple
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+def envelope(model: Model, altitudes: Sequence[float], *, speed_range=None,
+             progress=None) -> EnvelopeResult:
+    """Incompressible flutter envelope: flutter speed (direct root solve in U) per altitude."""
+    if model.compressible:
+        raise InvalidInput(f"{model.name} has Mach-dependent aerodynamics: use "
+                           "asecli.matchpoint.mach_envelope (one line per Mach)")
+    altitudes = [float(h) for h in altitudes]
+    if not altitudes:
+        raise InvalidInput("envelope needs at least one altitude")
+    lo, hi = speed_range or (0.5, MAX_DEFAULT_MACH * _core.isa(min(altitudes)).speed_of_sound)
+    pts = _core.flutter_envelope(model.engine, altitudes, lo, hi, _core.SearchOptions(), progress)
+    return EnvelopeResult(model.name, model.regime,
+                          [dict(altitude=p.altitude, density=p.density, speed=p.speed, q=p.q,
+                                frequency_hz=p.frequency_hz, mach=p.mach) for p in pts], (lo, hi))
+
+
+def divergence(model: Model) -> Optional[float]:
+    """Divergence dynamic pressure [Pa], or None (EA ahead of the aerodynamic centre)."""
+    return _core.divergence_q(model.engine)

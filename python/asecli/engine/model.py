@@ -1,0 +1,166 @@
+"""Model files and state-space views of the C++ engine's aeroelastic models.
+
+All physics is assembled in the C++ engine (``asecli._core``); this module only
+loads files, resolves the flight point and converts the engine's named-signal
+systems to :class:`control.StateSpace` (by :func:`asecli.lti.convert.to_control`,
+re-exported here and as ``asecli.to_control``). SI units throughout.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+
+from .. import _core
+from ..errors import InvalidInput
+from ..lti.convert import to_control
+from .data import data_dir
+
+__all__ = ["Model", "FlightCondition", "load_model", "to_control"]
+
+@dataclasses.dataclass(frozen=True)
+class FlightCondition:
+    """Airspeed [m/s], density [kg/m^3] and dynamic pressure [Pa] of an analysis."""
+
+    speed: float
+    density: float
+
+    @property
+    def q(self) -> float:
+        return 0.5 * self.density * self.speed**2
+
+
+class Model:
+    """A typical-section fin model backed by the C++ engine.
+
+    Parameters
+    ----------
+    data : asecli._core.ModelData
+        Validated model data, usually from :func:`load_model`.
+    """
+
+    def __init__(self, data: "_core.ModelData"):
+        if not data.aero.data_dir:
+            data.aero.data_dir = str(data_dir("aero"))
+        self.data = data
+        self.engine = _core.AeroelasticModel(data)
+
+    @property
+    def name(self) -> str:
+        return self.data.name
+
+    @property
+    def regime(self) -> str:
+        return self.data.regime
+
+    @property
+    def compressible(self) -> bool:
+        """Mach-dependent aerodynamics (indicial or piston theory)."""
+        return self.data.regime in ("compressible", "piston")
+
+    @property
+    def mach(self) -> float:
+        """Mach number of the aerodynamics (0 for the incompressible regimes)."""
+        return self.engine.mach
+
+    @property
+    def aero(self) -> "_core.AeroSelection":
+        """Which aerodynamic model is used (source, realisation, fit residuals, warnings)."""
+        return self.engine.aero_selection
+
+    @property
+    def warnings(self) -> list:
+        return list(self.aero.warnings)
+
+    def aero_info(self) -> dict:
+        """The aerodynamic model as a JSON-ready dict."""
+        a = self.aero
+        return {"description": a.description, "source": a.source, "mach": a.mach,
+                "realisation": a.realisation, "terms": a.terms,
+                "residuals": dict(a.residuals), "warnings": list(a.warnings)}
+
+    def at_flight(self, altitude: float, mach: float) -> "Model":
+        """The same fin with its design point moved to (altitude, mach); a compressible
+        model reselects its aerodynamics for the new Mach."""
+        _positive("mach", mach)
+        data = _core.ModelData(self.data)
+        data.flight.by_altitude = True
+        data.flight.altitude = float(altitude)
+        data.flight.mach = float(mach)
+        return Model(data)
+
+    def flight(self) -> FlightCondition:
+        """The file's design flight point."""
+        f = self.data.flight
+        return FlightCondition(f.resolved_speed, f.resolved_density)
+
+    def condition(self, *, altitude=None, mach=None, speed=None, density=None, q=None):
+        """Resolve command-line style overrides to a :class:`FlightCondition`.
+
+        ``altitude``/``mach`` use the ISA; ``speed``/``density`` are taken as given;
+        ``q`` [Pa] changes only the density at the resulting airspeed (the δq
+        convention of spec 02 §2.1).
+        """
+        base = self.flight()
+        if (altitude is None) != (mach is None):
+            raise InvalidInput("--altitude and --mach must be given together")
+        if (speed is None) != (density is None):
+            raise InvalidInput("--speed and --density must be given together")
+        if altitude is not None and speed is not None:
+            raise InvalidInput("give either --altitude/--mach or --speed/--density, not both")
+        if altitude is not None:
+            _positive("mach", mach)
+            atm = _core.isa(float(altitude))
+            cond = FlightCondition(mach * atm.speed_of_sound, atm.density)
+        elif speed is not None:
+            _positive("speed [m/s]", speed)
+            _non_negative("density [kg/m^3]", density)
+            cond = FlightCondition(float(speed), float(density))
+        else:
+            cond = base
+        if q is not None:
+            _non_negative("q [Pa]", q)
+            cond = FlightCondition(cond.speed, 2.0 * q / cond.speed**2)
+        return cond
+
+    def state_space(self, speed=None, density=None):
+        """AE model at (speed, density) as :class:`control.StateSpace` with named signals.
+
+        Defaults to the design flight point.
+        """
+        cond = self.flight() if speed is None else FlightCondition(speed, density)
+        return to_control(self.engine.state_space(cond.speed, cond.density))
+
+    def dq_lft(self, speed=None, q0=None):
+        """The δq LFT (inputs ``w_q_h, w_q_alpha, F_ext, M_ext``; outputs
+        ``z_q_h, z_q_alpha, h, alpha, h_dot, alpha_dot``) as :class:`control.StateSpace`."""
+        cond = self.flight()
+        speed = cond.speed if speed is None else speed
+        q0 = 0.5 * cond.density * speed**2 if q0 is None else q0
+        return to_control(self.engine.dq_lft(speed, q0).P)
+
+
+def _positive(name, value):
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+        raise InvalidInput(f"{name} = {value}: must be > 0")
+
+
+def _non_negative(name, value):
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+        raise InvalidInput(f"{name} = {value}: must be >= 0")
+
+
+def load_model(path) -> Model:
+    """Load and validate a model TOML file (spec 06 §6.3).
+
+    Raises
+    ------
+    InvalidInput
+        Missing file, malformed TOML, unknown/missing key, wrong type or a
+        non-physical value; the message names the file and the key.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise InvalidInput(f"{path}: no such model file")
+    return Model(_core.load_model_data(str(path)))
+

@@ -1,0 +1,1 @@
+"""File formats: case files, controller files, reference-value files."""

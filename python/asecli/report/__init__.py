@@ -1,0 +1,1 @@
+"""Presentation: Matplotlib figures (Agg), Markdown/HTML reports."""

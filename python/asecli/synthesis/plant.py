@@ -1,0 +1,364 @@
+"""Weighted generalised plant of the robust synthesis (spec 03 §3.2).
+
+The physical ASE plant comes from the C++ engine (``asecli._core.ase_plant``); this
+module only adds the weights of spec 03 §3.1 and interconnects everything by signal
+name with :func:`control.interconnect`. No physics is derived here.
+
+Signals of the generalised plant (``GeneralisedPlant.P``), in this order::
+
+    inputs   [method channel(s)] w_s d_F d_M d_n d_cmd u
+    outputs  [method channel(s)] z_s e_per e_act theta_cmd alpha_meas
+
+with the method channels ``w_q1, w_q2 → z_q1, z_q2`` (q-method: the normalised δq
+channel, spec's w̃_q/z̃_q), ``w_c → z_c`` (g-, gq-methods: pitch damping) or
+``w_c, w_k → z_c, z_k`` (gk-method: damping and torsional stiffness). The measured
+outputs ``y = [theta_cmd, alpha_meas]`` come last and the control ``u`` (motor current
+[A]) is the last input, as the SLICOT synthesis routines expect.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Mapping
+
+import numpy as np
+
+from .. import _core
+from ..errors import InvalidInput, NumericalError
+from ..engine.model import Model
+from ..lti.convert import to_control
+
+__all__ = ["METHODS", "WIRING", "Channel", "GeneralisedPlant", "generalised_plant",
+           "required_weights", "ZqPeak", "max_z_q", "Z_Q_MARGIN"]
+
+METHODS = ("q", "g", "gq", "gk")
+
+# W_q1 = 1/(Z_Q_MARGIN max|z_q|), W_q2 = q_dist Z_Q_MARGIN max|z_q| (spec 03 §3.1).
+Z_Q_MARGIN = 1.5
+
+# Weight name -> (input signal, output signal) inside the generalised plant; a weight's
+# own names are replaced by these. The engine's signals (z_q_h, alpha, ...) keep their
+# names; W_q2 drives w_q_h/w_q_alpha because the δq channel's inputs are generalised
+# forces (the same input matrix as F_ext/M_ext).
+WIRING = {
+    "W_cmd": ("d_cmd", "theta_cmd"),
+    "W_model": ("theta_cmd", "theta_ref"),
+    "W_F": ("d_F", "F_ext"),
+    "W_M": ("d_M", "M_dist"),
+    "W_n": ("d_n", "noise"),
+    "W_s1": ("alpha", "z_s"),
+    "W_s2": ("w_s", "sensor_error"),
+    "W_per": ("tracking_error", "e_per"),
+    "W_act": ("actuator_torque", "e_act"),
+    "W_q1_h": ("z_q_h", "z_q1"),
+    "W_q1_alpha": ("z_q_alpha", "z_q2"),
+    "W_q2_h": ("w_q1", "w_q_h"),
+    "W_q2_alpha": ("w_q2", "w_q_alpha"),
+    "W_c1": ("alpha_dot", "z_c"),
+    "W_c2": ("w_c", "M_damping"),
+    "W_k1": ("spring_deflection", "z_k"),
+    "W_k2": ("w_k", "stiffness_torque"),
+}
+_COMMON = ("W_cmd", "W_model", "W_F", "W_M", "W_n", "W_s1", "W_s2", "W_per", "W_act")
+_METHOD_WEIGHTS = {
+    "q": ("W_q1_h", "W_q1_alpha", "W_q2_h", "W_q2_alpha"),
+    "g": ("W_c1", "W_c2"),
+    "gq": ("W_c1", "W_c2"),
+    "gk": ("W_c1", "W_c2", "W_k1", "W_k2"),
+}
+_PERFORMANCE = (("d_F", "d_M", "d_n", "d_cmd"), ("e_per", "e_act"))
+
+
+@dataclasses.dataclass(frozen=True)
+class Channel:
+    """One block of the synthesis structure: ``inputs`` are driven by Δ(``outputs``).
+
+    ``kind`` is ``"real-repeated"`` (one real scalar on all channels: δq),
+    ``"real"`` (a real scalar), ``"complex"`` (full complex block) or
+    ``"performance"`` (the full complex performance block from d to e).
+    """
+
+    name: str
+    inputs: tuple
+    outputs: tuple
+    kind: str
+
+
+@dataclasses.dataclass
+class GeneralisedPlant:
+    """Weighted generalised plant with named signals.
+
+    Attributes
+    ----------
+    P : control.StateSpace
+        The plant; signal order in the module docstring.
+    method : str
+        ``"q"``, ``"g"``, ``"gq"`` or ``"gk"``.
+    speed, q0 : float
+        Design airspeed [m/s] and dynamic pressure q_cont [Pa] of the physical plant.
+    channels : tuple of Channel
+        Uncertainty blocks (method, sensor) then the performance block.
+    weights : dict
+        The weight systems as wired, by name (``W_q1_h``, ``W_q1_alpha``, ... for the
+        diagonal weights).
+    """
+
+    P: object
+    method: str
+    speed: float
+    q0: float
+    channels: tuple
+    weights: dict
+    n_meas: int = 2
+    n_ctrl: int = 1
+
+    @property
+    def n_states(self) -> int:
+        return self.P.nstates
+
+
+def required_weights(method: str) -> tuple:
+    """Names of the weights :func:`generalised_plant` needs for ``method``."""
+    if method not in METHODS:
+        raise InvalidInput(f"method = {method!r}: must be one of {', '.join(METHODS)}")
+    return _COMMON + _METHOD_WEIGHTS[method]
+
+
+def _siso(system, name):
+    """The weight as a StateSpace (TransferFunction accepted), checked to be SISO."""
+    import control  # deferred: heavy import
+
+    if not isinstance(system, (control.StateSpace, control.TransferFunction)):
+        raise InvalidInput(f"weight {name}: expected a control.StateSpace or "
+                           f"TransferFunction, got {type(system).__name__}")
+    if system.ninputs != 1 or system.noutputs != 1:
+        raise InvalidInput(f"weight {name}: must be SISO, has {system.ninputs} inputs "
+                           f"and {system.noutputs} outputs")
+    if not control.isctime(system):
+        raise InvalidInput(f"weight {name}: must be continuous-time")
+    return control.ss(system)
+
+
+def _wired(system, name, inputs, outputs):
+    import control  # deferred: heavy import
+
+    s = _siso(system, name)
+    return control.ss(s.A, s.B, s.C, s.D, inputs=inputs, outputs=outputs, name=name,
+                      states=[f"x{i}" for i in range(s.nstates)])
+
+
+def _gain(k, inputs, outputs, name):
+    import control  # deferred: heavy import
+
+    return control.ss(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), [[k]],
+                      inputs=inputs, outputs=outputs, name=name)
+
+
+def _sum(name, output, *terms):
+    import control  # deferred: heavy import
+
+    return control.summing_junction(inputs=list(terms), output=output, name=name)
+
+
+def _physical_plant(model: Model, speed: float, q0: float):
+    P = _core.ase_plant(model.engine, float(speed), float(q0)).P
+    # The generalised plant's own alpha_meas adds noise and sensor error to the
+    # encoder reading; the engine's noise-free reading is renamed to keep names unique.
+    return to_control(P, name="ase",
+                      outputs=["alpha_enc" if o == "alpha_meas" else o for o in P.outputs])
+
+
+def generalised_plant(model: Model, speed: float, q0: float, method: str,
+                      weights: Mapping[str, object]) -> GeneralisedPlant:
+    """Assemble the weighted generalised plant of spec 03 §3.2 by named signals.
+
+    Parameters
+    ----------
+    model : Model
+        The fin model (its engine builds the physical ASE plant).
+    speed : float
+        Airspeed [m/s] of the design point.
+    q0 : float
+        Dynamic pressure [Pa] of the design point (q_cont).
+    method : {"q", "g", "gq", "gk"}
+        Flutter-suppression method. ``gq`` has the g-method's structure (its W_F/W_M
+        differ only in their values). ``gk`` adds a real stiffness uncertainty on the
+        pitch spring k_αθ (α − θ), which acts on both of its ends: on the fin and,
+        through the gear, on the rotor.
+    weights : mapping of str to control.StateSpace or TransferFunction
+        SISO weights by name, :func:`required_weights` ``(method)``; their own signal
+        names are replaced by the plant's wiring. Extra names are refused.
+
+    Returns
+    -------
+    GeneralisedPlant
+
+    Raises
+    ------
+    InvalidInput
+        Unknown method, missing/extra/non-SISO weights, bad speed or q0.
+    """
+    import control  # deferred: heavy import
+
+    need = required_weights(method)
+    missing = [w for w in need if w not in weights]
+    extra = [w for w in weights if w not in need]
+    if missing or extra:
+        raise InvalidInput(f"{method}-method plant: missing weights {missing}, "
+                           f"unexpected weights {extra}; it needs {list(need)}")
+    wired = {n: _wired(weights[n], n, *WIRING[n]) for n in need}
+    ase = _physical_plant(model, speed, q0)
+
+    m_ext = ["M_dist"]
+    current = ["u"]
+    actuator_torque = ["motor_torque"]
+    blocks = [ase, *wired.values()]
+    ignore_in, ignore_out = [], ["h", "h_dot", "theta"]
+    if method == "q":
+        channels = (Channel("dq", ("w_q1", "w_q2"), ("z_q1", "z_q2"), "real-repeated"),)
+        ignore_out.append("alpha_dot")
+    else:
+        # No δq channel: the design point is held at q0.
+        ignore_in += ["w_q_h", "w_q_alpha"]
+        ignore_out += ["z_q_h", "z_q_alpha"]
+        m_ext.append("M_damping")
+        channels = (Channel("damping", ("w_c",), ("z_c",), "real"),)
+    if method == "gk":
+        # A spring torque τ = Δk (α − θ) pulls the fin back (−τ on M_ext) and drives the
+        # rotor through the gear (+τ/N), which the plant only accepts as motor current
+        # (τ/(N k_T)); the actuator weight must still see the controller's own torque
+        # k_T u, so τ/N is taken out of motor_torque again.
+        act = model.data.actuator
+        m_ext.append("-stiffness_torque")
+        current.append("stiffness_current")
+        actuator_torque.append("-stiffness_rotor_torque")
+        blocks += [
+            _sum("deflection", "spring_deflection", "alpha", "-theta"),
+            _gain(1.0 / (act.N * act.k_T), "stiffness_torque", "stiffness_current",
+                  "gear_current"),
+            _gain(1.0 / act.N, "stiffness_torque", "stiffness_rotor_torque", "gear_torque"),
+        ]
+        ignore_out.remove("theta")
+        channels += (Channel("stiffness", ("w_k",), ("z_k",), "real"),)
+    channels += (Channel("sensor", ("w_s",), ("z_s",), "complex"),
+                 Channel("performance", *_PERFORMANCE, "performance"))
+    blocks += [
+        _sum("moments", "M_ext", *m_ext),
+        _sum("current_in", "current", *current),
+        _sum("actuator_in", "actuator_torque", *actuator_torque),
+        _sum("tracking", "tracking_error", "theta_ref", "-alpha"),
+        _sum("encoder", "alpha_meas", "alpha_enc", "sensor_error", "noise"),
+    ]
+    inputs = [s for c in channels for s in c.inputs] + ["u"]
+    outputs = [s for c in channels for s in c.outputs] + ["theta_cmd", "alpha_meas"]
+    P = control.interconnect(blocks, inplist=inputs, outlist=outputs, inputs=inputs,
+                             outputs=outputs, ignore_inputs=ignore_in,
+                             ignore_outputs=ignore_out, name=f"{method}_plant")
+    P = control.ss(P.A, P.B, P.C, P.D, states=P.state_labels, inputs=inputs,
+                   outputs=outputs, name=f"{method}_plant")
+    return GeneralisedPlant(P=P, method=method, speed=float(speed), q0=float(q0),
+                            channels=channels, weights=wired)
+
+
+@dataclasses.dataclass
+class ZqPeak:
+    """Peak |z_q(t)| after a unit d_cmd step (spec 03 §3.2 definition of max|z_q|).
+
+    ``plunge`` [N/Pa] and ``pitch`` [N m/Pa] with the times [s] they occur at, for the
+    airspeed ``speed`` [m/s] and dynamic pressure ``q0`` [Pa] of the computation.
+    """
+
+    plunge: float
+    pitch: float
+    t_plunge: float
+    t_pitch: float
+    speed: float
+    q0: float
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+def max_z_q(model: Model, speed: float, W_cmd, q0: float = 0.0) -> ZqPeak:
+    """Peak over time of |z_q(t)| per channel after a unit step of d_cmd, with the
+    shaft angle θ = W_cmd d_cmd imposed (engine ``shaft_lft``), at ``q0`` (default 0:
+    the spec's definition; z_q decreases with q̄ over the stable range).
+
+    The step response is sampled exactly (zero-order hold is exact for a step) finely
+    enough for the fastest pole, until the slowest transient has decayed by e^-12, and
+    each sampled peak is refined on the continuous response.
+
+    Raises
+    ------
+    NumericalError
+        The system at q0 is not asymptotically stable, so the peak is unbounded.
+    """
+    import control  # deferred: heavy import
+
+    shaft = to_control(_core.shaft_lft(model.engine, float(speed), float(q0)).P, name="shaft")
+    cmd = _wired(W_cmd, "W_cmd", "d_cmd", "theta")
+    sys = control.interconnect(
+        [cmd, shaft], inplist=["d_cmd"], outlist=["z_q_h", "z_q_alpha"],
+        inputs=["d_cmd"], outputs=["z_q_h", "z_q_alpha"],
+        ignore_inputs=["w_q_h", "w_q_alpha", "F_ext", "M_ext"],
+        ignore_outputs=["h", "alpha", "h_dot", "alpha_dot", "spring_torque"])
+    (p_h, t_h), (p_a, t_a) = _step_peaks(sys.A, sys.B[:, 0], sys.C, sys.D[:, 0])
+    return ZqPeak(plunge=p_h, pitch=p_a, t_plunge=t_h, t_pitch=t_a, speed=float(speed),
+                  q0=float(q0))
+
+
+def _zoh_step_states(E, n, steps, x0, block=256):
+    """States x_0 = x0 ... x_steps under a unit step, E = expm([[A, b], [0, 0]] dt).
+
+    Blocks of ``block`` samples are formed at once from precomputed powers of the
+    transition matrix, since a Python loop over 10^5 samples (fast compressible aero
+    lags at slow structural decay) would dominate the run time.
+    """
+    Ad, bd = E[:n, :n], E[:n, n]
+    powers = np.empty((block + 1, n, n))
+    forced = np.empty((block + 1, n))
+    powers[0], forced[0] = np.eye(n), 0.0
+    for j in range(block):
+        powers[j + 1] = Ad @ powers[j]
+        forced[j + 1] = Ad @ forced[j] + bd
+    X = np.empty((steps + 1 + block, n))
+    for k in range(0, steps + 1, block):
+        X[k:k + block + 1] = powers @ x0 + forced
+        x0 = X[k + block]
+    return X[:steps + 1]
+
+
+def _step_peaks(A, b, C, d, refine=64):
+    """(max_t |y_i(t)|, argmax) of the unit-step response of (A, b, C, d), per output.
+
+    Each sampled peak is resampled ``refine`` times finer over its two neighbouring
+    intervals, so the peak of the continuous response is missed by O((ω dt/refine)²).
+
+    Kept rather than :func:`control.step_info` (0.10): that samples the response on its
+    own grid without refining the peak, and this peak sets W_q2's gain, so the grid
+    error would move every q-method design; :func:`control.step_response` on a grid
+    this fine steps through 10^5 samples one Python iteration at a time.
+    """
+    from scipy.linalg import expm
+
+    lam = np.linalg.eigvals(A)
+    decay = -lam.real.max()
+    if not decay > 0.0:
+        raise NumericalError("max|z_q|: the system is not asymptotically stable "
+                             f"(largest real part {-decay:.3g} 1/s), the peak is unbounded")
+    dt = 0.25 / np.abs(lam).max()
+    steps = int(math.ceil(12.0 / decay / dt))
+    n = A.shape[0]
+    # expm of [[A, b], [0, 0]] gives the exact state transition under a unit step.
+    aug = np.zeros((n + 1, n + 1))
+    aug[:n, :n], aug[:n, n] = A, b
+    X = _zoh_step_states(expm(aug * dt), n, steps, np.zeros(n))
+    Y = X @ C.T + d
+    E_fine = expm(aug * (dt / refine))
+    peaks = []
+    for i in range(C.shape[0]):
+        k = max(int(np.argmax(np.abs(Y[:, i]))) - 1, 0)
+        y = np.abs(_zoh_step_states(E_fine, n, 2 * refine, X[k]) @ C[i] + d[i])
+        j = int(np.argmax(y))
+        peaks.append((float(y[j]), float((k + j / refine) * dt)))
+    return peaks
