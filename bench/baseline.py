@@ -12,7 +12,7 @@ Independent reference implementation (benchmark baseline / cross-check):
 The model is deliberately rebuilt from the parameter dict at every evaluation,
 as a straightforward textbook script would do.
 
-Compressible subsonic section (Model 2, match points, spec 01 §1.2 / 02 §2.6):
+Compressible subsonic section (Model 2, match points; docs/user-guide.md):
   * Mazelsky-Drischler indicial functions read from data/aero/mazelsky_drischler.toml,
     converted term by term to the elastic axis; one lag state per exponential term
   * state vector [h, alpha, hd, alphad, lags...]
@@ -238,7 +238,7 @@ def _lin(*scaled):
 
 
 def to_elastic_axis(primed, a):
-    """Mazelsky notation -> elastic-axis notation (spec 01 §1.2), X = a/2 - 1/4 and
+    """Mazelsky notation -> elastic-axis notation (docs/user-guide.md: Regimes and their validity), X = a/2 - 1/4 and
     Y = a/2 + 1/4 in chords."""
     X, Y = 0.5 * a - 0.25, 0.5 * a + 0.25
     c, cM, cq, cMq = (primed[k] for k in INDICIAL_FUNCTIONS)
@@ -261,7 +261,7 @@ def load_compressible_model(model_path, table_path, mach):
 def build_A_indicial(params, phi, U, rho):
     """State matrix for [h, alpha, hd, alphad, x_1..x_n], one lag per exponential term.
 
-    Duhamel form (spec 01 §1.2), generalised force [-L, M_ea]:
+    Duhamel form (docs/user-guide.md: Regimes and their validity), generalised force [-L, M_ea]:
       L    = q S      [2 pi I(phi_c, w1)  + 4 pi (b/U) I(phi_cq, w2)]
       M_ea = q S (2b) [2 pi I(phi_cM, w1) + 4 pi (b/U) I(phi_cMq, w2)]
       I(phi, w) = phi(0) w - sum b_i beta_i (U/b) x_i,   x_i' = -beta_i (U/b) x_i + w
@@ -363,7 +363,7 @@ def altitude_from_density(rho):
 
 
 # ----------------------------------------------------------------------------
-# Match point at fixed Mach (spec 02 §2.6): the source's iteration
+# Match point at fixed Mach (docs/user-guide.md: Match points): the source's iteration
 # ----------------------------------------------------------------------------
 def flutter_q_indicial(params, phi, U, q_lo, q_hi, tol=0.01, span=2000.0):
     """First instability above q_lo at fixed U, bisection after a doubling scan from

@@ -58,7 +58,9 @@ void asepy::bind_flutter(py::module_& m) {
         .def_readwrite("scan_points", &SearchOptions::scan_points)
         .def_readwrite("count_crossings", &SearchOptions::count_crossings)
         .def_readwrite("algorithm", &SearchOptions::algorithm)
-        .def_readwrite("max_iterations", &SearchOptions::max_iterations);
+        .def_readwrite("max_iterations", &SearchOptions::max_iterations)
+        .def_readwrite("adaptive_scan", &SearchOptions::adaptive_scan)
+        .def_readwrite("max_stride", &SearchOptions::max_stride);
     py::class_<SearchResult>(m, "SearchResult")
         .def_readonly("lo", &SearchResult::lo)
         .def_readonly("hi", &SearchResult::hi)

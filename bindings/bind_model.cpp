@@ -6,6 +6,7 @@
 #include "ase/aeroelastic.hpp"
 #include "ase/atmosphere.hpp"
 #include "ase/model.hpp"
+#include "ase/model_schema.hpp"
 #include "ase/supersonic.hpp"
 #include "ase/theodorsen.hpp"
 #include "bindings.hpp"
@@ -98,6 +99,30 @@ void asepy::bind_model(py::module_& m) {
         .def_readonly("residuals", &AeroSelection::residuals)
         .def_readonly("warnings", &AeroSelection::warnings)
         .def_property_readonly("description", &AeroSelection::description);
+    py::class_<ConvertedInput>(m, "ConvertedInput")
+        .def_readonly("key", &ConvertedInput::key)
+        .def_readonly("value", &ConvertedInput::value)
+        .def_readonly("unit", &ConvertedInput::unit)
+        .def_readonly("source_key", &ConvertedInput::from)
+        .def_readonly("input", &ConvertedInput::input)
+        .def_readonly("input_unit", &ConvertedInput::input_unit);
+    py::class_<SchemaTable>(m, "SchemaTable")
+        .def_readonly("name", &SchemaTable::name)
+        .def_readonly("required", &SchemaTable::required)
+        .def_readonly("description", &SchemaTable::description);
+    py::class_<SchemaKey>(m, "SchemaKey")
+        .def_readonly("table", &SchemaKey::table)
+        .def_readonly("key", &SchemaKey::key)
+        .def_readonly("type", &SchemaKey::type)
+        .def_readonly("unit", &SchemaKey::unit)
+        .def_readonly("range", &SchemaKey::range)
+        .def_readonly("requirement", &SchemaKey::requirement)
+        .def_readonly("description", &SchemaKey::description);
+    py::class_<ModelSchema>(m, "ModelSchema")
+        .def_readonly("tables", &ModelSchema::tables)
+        .def_readonly("keys", &ModelSchema::keys);
+    m.def("model_schema", &model_schema, py::return_value_policy::reference);
+    m.def("closest_match", &closest_match, py::arg("word"), py::arg("candidates"));
     py::class_<ModelData>(m, "ModelData")
         .def(py::init<>())
         .def(py::init<const ModelData&>(), py::arg("other"))
@@ -111,6 +136,8 @@ void asepy::bind_model(py::module_& m) {
         .def_readwrite("sensor", &ModelData::sensor)
         .def_readwrite("flight", &ModelData::flight)
         .def_readwrite("aero", &ModelData::aero)
+        .def_readwrite("has_actuator", &ModelData::has_actuator)
+        .def_readonly("converted", &ModelData::converted)
         .def("validate", &ModelData::validate);
     m.def("load_model_data", &load_model, py::arg("path"));
     m.def("parse_model_data", &parse_model, py::arg("text"), py::arg("source") = "<string>");

@@ -4,10 +4,13 @@ set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 VENV="$ROOT/.venv"
 APT_PACKAGES=(libeigen3-dev libsundials-dev libtomlplusplus-dev libgtest-dev cmake ninja-build g++
-              ccache)
+              ccache chromium)
 # Both builds (the C++-only test tree and the Python package) compile the same engine
-# sources with the same flags: ccache compiles them once.
-export CMAKE_CXX_COMPILER_LAUNCHER=ccache
+# sources with the same flags: ccache compiles them once. The compiler is named the same
+# in both (scikit-build-core takes Python's g++, CMake alone would pick c++), since ccache
+# keys on the compiler's name too. chromium: the headless check of the HTML reports
+# (tests/python/test_report_html.py).
+export CMAKE_CXX_COMPILER_LAUNCHER=ccache CXX="${CXX:-g++}"
 
 log() { printf '==> [%4ss] %s\n' "$SECONDS" "$*" >&2; }  # seconds since the script started
 

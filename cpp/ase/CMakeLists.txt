@@ -13,6 +13,7 @@ add_library(ase_core STATIC
   src/loop_search.cpp
   src/match_point.cpp
   src/model.cpp
+  src/model_schema.cpp
   src/modes.cpp
   src/pk.cpp
   src/root_find.cpp

@@ -28,3 +28,14 @@ PULSE_MS = 10.0
 SIM_RTOL = 1e-8
 SIM_ATOL = 1e-10
 SIM_MAX_STEPS = 100000
+# Largest point count of one scan or grid (sweep points, q-sweep points, altitudes of an
+# envelope, frequencies of a mu sweep), largest number of runs of one LCO simulation sweep
+# (q points × freeplays) and of worker processes: larger requests are refused before any
+# computing, since they would run for hours or exhaust memory.
+MAX_SCAN_POINTS = 100_000
+MAX_SIM_RUNS = 1000
+MAX_JOBS = 64
+# Largest recorded history of one simulation [bytes]: (t_end × output rate + 1) samples ×
+# the recorded signals × 8 B, held twice (the engine's record and its Python copy). A
+# longer run is refused before it starts instead of exhausting memory minutes in.
+SIM_MAX_RECORD_BYTES = 2 * 1024**3

@@ -220,7 +220,7 @@ TEST(Compressible, IncompressibleModelsHaveNoMatchPoint) {
 }
 
 TEST(Compressible, Model3HasSingleDofPitchFlutterAtMach12Only) {
-    // Spec 01 §1.2: negative aerodynamic pitch damping at low supersonic Mach (EA at 20 %
+    // Negative aerodynamic pitch damping at low supersonic Mach (EA at 20 %
     // chord) gives pitch flutter at M 1.2; with Model 3's damping none at M 1.5 and 2.0;
     // piston theory (always stabilising in pitch) cannot see it.
     const ModelData d = at_mach(model_file("model3"), 1.2);

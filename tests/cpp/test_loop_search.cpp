@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <vector>
 
 #include "ase/atmosphere.hpp"
@@ -235,3 +236,64 @@ TEST(LoopSearch, LcoOfAGroundedTransmissionIsTheOpenLoopFinsLco) {
 }
 
 }  // namespace
+
+// The adaptive scan on one "eigenvalue" whose real part g has a narrow unstable window
+// (about 4.905 < x < 5.095; the uniform step is 0.1, the longest 0.8): from x0 = 0.5 the
+// long steps land on 4.5 and then 5.3, beyond the window, where the reach back (g rises
+// steeply towards the window) does not vouch for the step, so it is taken back.
+TEST(AdaptiveScan, FindsANarrowWindowALongStepWouldCross) {
+    auto g = [](double x) { return -1.0 + 1.5 * std::exp(-std::pow((x - 5.0) / 0.15, 2)); };
+    auto dg = [&](double x) { return (g(x) + 1.0) * (-2.0 * (x - 5.0) / (0.15 * 0.15)); };
+    const ase::detail::ScanEvaluator eval = [&](double x) {
+        const double v = g(x), r = dg(x), inf = std::numeric_limits<double>::infinity();
+        ase::detail::ScanValue s{v, inf, inf};
+        if (v < 0 && r > 0) s.reach_up = -v / r;
+        if (v < 0 && r < 0) s.reach_down = -v / -r;
+        return s;
+    };
+    ase::detail::CountedFunction f(g);
+    const ase::detail::ScanValue v0 = eval(0.5);
+    const auto [bracket, n] =
+        ase::detail::adaptive_scan_first_crossing(f, eval, 0.5, v0, 10.0, 95, 8, false);
+    ASSERT_TRUE(bracket);
+    EXPECT_EQ(n, 1);
+    EXPECT_LT(bracket->a, 4.905);
+    EXPECT_GT(bracket->b, 4.905);
+    EXPECT_LT(bracket->b, 5.095);
+    EXPECT_LT(f.count(), 20);  // the uniform scan takes 45 steps to get there
+    // Downwards from 9.5 it finds the window's upper edge.
+    ase::detail::CountedFunction f2(g);
+    const auto [down, n2] =
+        ase::detail::adaptive_scan_first_crossing(f2, eval, 9.5, eval(9.5), 0.0, 95, 8, true);
+    ASSERT_TRUE(down);
+    EXPECT_EQ(n2, 2);  // both edges counted
+    EXPECT_GT(down->a, 5.095);
+    EXPECT_LT(down->b, 5.095);
+}
+
+// The adaptive scan brackets the same first crossings as the uniform one on both routes
+// of a closed loop, in fewer evaluations.
+TEST(AdaptiveScan, SameLoopLimitsAsTheUniformScan) {
+    const ase::AeroelasticModel m = model1();
+    const double U = m.data().flight.resolved_speed(), q0 = m.data().flight.dynamic_pressure();
+    const ase::ControlLoop loop(m, pitch_controller(-1.0), kMeas, kCtrl);
+    ase::SearchOptions o;
+    o.scan_points = 400;
+    o.count_crossings = false;
+    const double lo = q0 - 20000.0, hi = q0 + 20000.0;
+    ase::SearchOptions a = o;
+    a.adaptive_scan = true;
+    const ase::DqLft lft = loop.lft(U, q0);
+    for (const bool rebuilt : {false, true}) {
+        const ase::SearchResult u = rebuilt ? ase::loop_q_search_rebuild(loop, U, q0, lo, hi, o)
+                                            : ase::mu_search(lft, lo, hi, o);
+        const ase::SearchResult r = rebuilt ? ase::loop_q_search_rebuild(loop, U, q0, lo, hi, a)
+                                            : ase::mu_search(lft, lo, hi, a);
+        ASSERT_TRUE(u.upper && u.lower && r.upper && r.lower);
+        EXPECT_NEAR(r.upper->q, u.upper->q, o.tolerance);
+        EXPECT_NEAR(r.lower->q, u.lower->q, o.tolerance);
+        EXPECT_NEAR(r.upper->frequency_hz, u.upper->frequency_hz, 1e-6 * u.upper->frequency_hz);
+        EXPECT_EQ(r.upper->mode, u.upper->mode);
+        EXPECT_LT(r.evaluations, u.evaluations);
+    }
+}

@@ -2,6 +2,7 @@
 // physical validation, regime names, and the structural matrices.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <string>
 
 #include "ase/aeroelastic.hpp"
@@ -111,7 +112,51 @@ TEST(ModelParsing, MalformedTomlThrows) {
 }
 
 TEST(ModelParsing, MissingTableIsNamed) {
-    expect_parse_error(with("[sensor]\nbits = 14\n", ""), "sensor");
+    expect_parse_error(with("[model]\nname = \"t\"\nregime = \"incompressible\"\n", ""),
+                       "missing table [model]");
+}
+
+// Fin-only analyses need neither [actuator] nor [sensor]; the ASE plant refuses the model.
+TEST(ModelParsing, ActuatorAndSensorTablesAreOptional) {
+    const std::string actuator =
+        "[actuator]\nk_T = 2.22\nT_cont = 3.53\nT_peak = 17.65\nJ_m = 2.97e-4\n"
+        "c_m = 1.24e-4\nN = 29.0\n";
+    std::string text = with(actuator, "");
+    const std::string sensor = "[sensor]\nbits = 14\n";
+    text.replace(text.find(sensor), sensor.size(), "");
+    const ase::ModelData m = ase::parse_model(text, "fin.toml");
+    EXPECT_FALSE(m.has_actuator);
+    EXPECT_EQ(m.sensor.bits, 14);
+    EXPECT_TRUE(ase::parse_model(kValidToml, "ok.toml").has_actuator);
+}
+
+TEST(ModelParsing, MisspeltAndMisplacedKeysAreDiagnosed) {
+    expect_parse_error(with("k_alpha = 55.2", "k_alhpa = 55.2"),
+                       "unknown key 'k_alhpa' in [structure] (did you mean 'k_alpha'?)");
+    expect_parse_error(with("mach = 0.05", "mach = 0.05\nk_h = 1.0"),
+                       "key 'k_h' belongs in [structure], not [flight]");
+    expect_parse_error(with("[structure]", "[strucutre]"),
+                       "unknown table [strucutre] (did you mean [structure]?)");
+}
+
+// Convenience inputs, converted by a = 2 p/100 - 1, k_h = m_p (2 pi f_h)^2,
+// k_alpha = I_alpha (2 pi f_alpha)^2, x_cg = b (2 c/100 - 1 - a); both forms refused.
+TEST(ModelParsing, ConvenienceInputsAreConvertedAndEchoed) {
+    const double two_pi = 2.0 * M_PI;
+    const ase::ModelData m =
+        ase::parse_model(with("a = -0.6\n", "elastic_axis_pct = 30.0\n"), "ok.toml");
+    EXPECT_NEAR(m.structure.a, -0.4, 1e-15);
+    ASSERT_EQ(m.converted.size(), 1u);
+    EXPECT_EQ(m.converted[0].key, "structure.a");
+    EXPECT_EQ(m.converted[0].from, "structure.elastic_axis_pct");
+    const ase::ModelData f = ase::parse_model(with("k_h = 10000.0", "f_h = 3.0"), "ok.toml");
+    EXPECT_NEAR(f.structure.k_h, 28.7 * std::pow(two_pi * 3.0, 2), 1e-9);
+    const ase::ModelData g = ase::parse_model(with("k_alpha = 55.2", "f_alpha = 4.0"), "ok.toml");
+    EXPECT_NEAR(g.structure.k_alpha, 0.098 * std::pow(two_pi * 4.0, 2), 1e-12);
+    const ase::ModelData c = ase::parse_model(with("x_cg = 0.075", "cg_pct = 45.0"), "ok.toml");
+    EXPECT_NEAR(c.structure.x_cg, 0.15 * (0.9 - 1.0 + 0.6), 1e-15);
+    expect_parse_error(with("k_h = 10000.0", "k_h = 10000.0\nf_h = 3.0"),
+                       "give either k_h or f_h, not both");
 }
 
 TEST(ModelParsing, MissingKeyIsNamed) {

@@ -236,7 +236,7 @@ TEST(SimOpenLoop, LcoAgreesWithDescribingFunction) {
         << "sim " << lco.amplitude / kDeg << " deg, DF " << stable->amplitude / kDeg << " deg";
 }
 
-// Spec 04 §4.5: at 500 Pa with 0.2° freeplay a 0.1 N m pulse dies out, while 1 and
+// The source's AE run: at 500 Pa with 0.2° freeplay a 0.1 N m pulse dies out, while 1 and
 // 10 N m pulses end on the same LCO (from below and from above).
 TEST(SimOpenLoop, PulseAmplitudeSelectsDecayOrLco) {
     auto run = [](double moment) {
@@ -465,7 +465,7 @@ TEST(SimOpenLoop, ClippedContactForceNeverPulls) {
     const SimResult r = ase::sim::simulate(model1(), o);
     ASSERT_TRUE(r.completed) << r.message;
     const double k = model1().structure().k_alpha, d = o.freeplay.delta;
-    // c_c from spec 04 §4.2 with J_eff = I_α (grounded shaft).
+    // c_c from docs/simulation.md with J_eff = I_α (grounded shaft).
     const double le = std::log(0.3), zeta = -le / std::sqrt(M_PI * M_PI + le * le);
     const double cc = 2 * zeta * std::sqrt(k * model1().structure().I_alpha);
     int separated = 0, contact = 0;

@@ -1,4 +1,4 @@
-// Exact 2-D supersonic indicial functions and their fits (spec 01 §1.2). Every reference
+// Exact 2-D supersonic indicial functions and their fits (docs/user-guide.md: Regimes and their validity). Every reference
 // value here is computed independently of supersonic.cpp: the kernel from the acoustic
 // source layer, the functions by quadrature of the pressure over the chord, the limits
 // and lags from closed forms derived below.
@@ -107,7 +107,7 @@ double closed_lag(IndicialFunction f, double mach, double a) {
     return kNaN;
 }
 
-// Spec 01: C_mq + C_mα̇ per α̇ c/(2U), x = EA aft of the LE in chords. It is 2π D_cM +
+// Closed form: C_mq + C_mα̇ per α̇ c/(2U), x = EA aft of the LE in chords. It is 2π D_cM +
 // 4π φ_cMq(∞) with the closed forms above.
 double spec_pitch_damping(double mach, double a) {
     const double x = (1 + a) / 2, b = beta_of(mach);
@@ -147,7 +147,7 @@ ExponentialSum sum_of(double b0, std::vector<double> b, std::vector<double> beta
     return e;
 }
 
-// Spec 01 table, "published 3-exponential fits for a = -0.6": [Mach][function].
+// Published 3-exponential fits for a = -0.6: [Mach][function].
 const std::array<std::array<ExponentialSum, 4>, 3>& published_fits() {
     static const std::array<std::array<ExponentialSum, 4>, 3> fits = {{
         {sum_of(0.9597, {-0.1128, -0.3288, -0.0523}, {0.1929, 0.1929, 0.1929}),
@@ -312,7 +312,7 @@ TEST(SupersonicIndicial, PitchDampingClosedFormAndSpecValues) {
                         1e-8)
                 << M << " " << a;
     auto pd = [](double M) { return ase::supersonic_indicial(M, kA).pitch_damping(); };
-    // The numbers quoted by spec 01 for a = -0.6 (x = 0.2).
+    // The reference numbers for a = -0.6 (x = 0.2) of docs/validation.md.
     EXPECT_NEAR(pd(1.2), 4.3, 0.01);
     EXPECT_NEAR(pd(1.5), 0.1, 0.005);
     EXPECT_NEAR(pd(2.0), -0.44, 0.005);

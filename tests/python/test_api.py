@@ -1,6 +1,4 @@
-"""Python API (spec 06 §6.5) and independent checks of the engine's assembly."""
-import math
-
+"""Python API (docs/user-guide.md: JSON) and independent checks of the engine's assembly."""
 import numpy as np
 import pytest
 

@@ -1,4 +1,4 @@
-"""Case files of spec 05 and their loader (spec 06 §6.3)."""
+"""Case files and their loader (docs/case-format.md)."""
 import math
 from pathlib import Path
 
@@ -12,7 +12,7 @@ CASES = ROOT / "data" / "cases"
 MODEL1 = (ROOT / "data" / "models" / "model1.toml").as_posix()
 DEG = math.pi / 180.0
 
-# Spec 03 §3.2 / 05: 4 structural + aero (2 Jones, 12 reduced/fitted compressible) + 2 motor
+# 4 structural + aero (2 Jones, 12 reduced/fitted compressible) + 2 motor
 # + weights (10 q-method, 9 g-method).
 STATES = {"case01-initial": 18, "case01": 18, "case02": 18, "case03": 18, "case04": 17,
           "case05": 17, "case06": 17, "case07": 17, "case08": 17, "case09": 17,
@@ -50,7 +50,7 @@ def test_case01_values_in_si():
     assert dc(w["W_per"]) == pytest.approx(2.5 / DEG, rel=1e-12)
     assert dc(w["W_n"]) == pytest.approx(0.022 * DEG, rel=1e-12)
     assert w["W_act"].D[0, 0] == pytest.approx(5.7, rel=1e-12)
-    # the W_q2 corner ships in rad/s (spec 05 units note)
+    # the W_q2 corner ships in rad/s (docs/validation.md: W_q2 corner 10 Hz instead of 10 rad/s)
     assert -w["W_q2_h"].A[0, 0] == pytest.approx(10.0, rel=1e-12)
     assert -w["W_q2_alpha"].A[0, 0] == pytest.approx(10.0, rel=1e-12)
     assert dc(w["W_q2_h"]) == pytest.approx(164.25, rel=1e-12)
@@ -93,7 +93,7 @@ def test_implied_q_dist_is_reported_beside_the_stated_one():
 
 def test_z_q_comparison_case01():
     zq = cases.load_case(CASES / "case01.toml").z_q_comparison()
-    # spec 03 §3.2: independent 0.0706 / 0.00121, the source (case-file W_q1) 0.073 / 0.00128
+    # docs/user-guide.md (Weights, generalised plant and cases): independent 0.0706 / 0.00121, the source (case-file W_q1) 0.073 / 0.00128
     assert zq["computed"]["plunge_N_per_Pa"] == pytest.approx(0.0706, rel=2e-3)
     assert zq["computed"]["pitch_Nm_per_Pa"] == pytest.approx(0.00121, rel=5e-3)
     assert zq["case_file"]["plunge_N_per_Pa"] == pytest.approx(0.073, rel=1e-3)

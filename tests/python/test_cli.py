@@ -1,4 +1,4 @@
-"""The command-line contract of spec 06 §6.4, run through the installed entry point."""
+"""The command-line contract of docs/user-guide.md (Command line), run through the installed entry point."""
 import json
 import subprocess
 import sys

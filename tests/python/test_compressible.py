@@ -1,5 +1,5 @@
 """Compressible models from the CLI and the API: Mach selection, match points,
-Mach envelopes, warnings and the refusals of spec 06 §6.3."""
+Mach envelopes, warnings and the refusals of docs/model-format.md."""
 import json
 
 import pytest

@@ -43,7 +43,7 @@ def test_case1_design(design1):
     assert SYNTH_KEYS <= s.keys()
     assert (s["plant_states"], s["controller_states"], s["reduced_states"]) == (18, 18, 14)
     lo, hi = s["gamma_bracket"]
-    # Spec 03 §3.3: the optimum sits on the DC floor of the command paths.
+    # The optimum sits on the DC floor of the command paths.
     assert s["gamma_floor"] == pytest.approx(lo) and lo <= s["gamma"] == hi
     assert hi <= lo * (1 + 1e-3)
     assert s["closed_loop_hinf_norm"] <= s["gamma"] * (1 + 1e-6)
@@ -124,6 +124,21 @@ def test_narrow_unstable_window_is_found():
     rmu = an.real_mu_limits(case.model, K, U, q0)
     for a, b, c in ((mu.upper, p.upper, rmu["upper"]), (mu.lower, p.lower, rmu["lower"])):
         assert abs(a.q - b.q) < 0.05 and abs(a.q - c["q"]) < 0.05
+
+
+def test_adaptive_scans_find_the_narrow_window_as_the_uniform_ones():
+    # Case 11's window (about [-25, -14] kPa in ±700 kPa) with the adaptive scans (up to
+    # 16 uniform steps of 1750 Pa at once) and with the uniform ones: same limits, and the
+    # adaptive μ-method evaluates fewer points.
+    case = load_case(bundled_case(11))
+    K = design_controller(case).reduced
+    U, q0 = case.design.speed, case.design.q
+    rng = (q0 - 700000.0, q0 + 700000.0)
+    for fn in (an.instability_limits, an.rebuilt_limits):
+        a, u = fn(case.model, K, U, q0, rng), fn(case.model, K, U, q0, rng, adaptive=False)
+        for side in ("upper", "lower"):
+            assert abs(getattr(a, side).q - getattr(u, side).q) <= 0.02
+    assert -25500.0 < an.instability_limits(case.model, K, U, q0, rng).lower.q < -13500.0
 
 
 def test_bandwidth_of_a_second_order_reference():
@@ -241,7 +256,7 @@ def test_controller_files_hold_a_balanced_realisation_of_the_synthesised_control
 
 
 def test_w_q2_corner_in_hz_loses_the_upper_limit():
-    # Spec 05 "units of the W_q2 corner": with the printed 10 Hz the upper instability
+    # Units of the W_q2 corner (docs/validation.md): with the printed 10 Hz the upper instability
     # disappears and the lower one moves to the plunge mode.
     case = load_case(bundled_case(1), {"weights.W_q2.omega_hz": 10.0})
     K = design_controller(case).full

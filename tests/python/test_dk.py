@@ -1,4 +1,4 @@
-"""μ-synthesis by D-K iteration (asecli.synthesis.dk, spec 03 §3.3).
+"""μ-synthesis by D-K iteration (asecli.synthesis.dk, docs/user-guide.md (Controller design)).
 
 The expensive end-to-end run (``asecli synth 3 --json --quiet --out K.json``) is
 started in a subprocess when the module starts and collected by the last tests, so

@@ -1,4 +1,4 @@
-"""Flutter results checked by independent routes (spec 02; DEVELOPERS 'Validation')."""
+"""Flutter results checked by independent routes (docs/user-guide.md (Flutter methods); DEVELOPERS 'Validation')."""
 import math
 
 import numpy as np

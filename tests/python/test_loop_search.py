@@ -67,7 +67,8 @@ def test_limits_match_a_numpy_scan(loop1):
         q = hit[0][0]
         ev = np.linalg.eigvals(np.asarray(_closed(eng, K, U, q).A))
         ref[side] = (q, abs(ev[np.argmax(ev.real)].imag) / (2 * math.pi))
-    p = an.rebuilt_limits(case.model, K, U, q0, RANGE)
+    p = an.rebuilt_limits(case.model, K, U, q0, RANGE, adaptive=False)
+    pa = an.rebuilt_limits(case.model, K, U, q0, RANGE)
     mu = an.instability_limits(case.model, K, U, q0, RANGE)
     rmu = an.real_mu_limits(case.model, K, U, q0)
     assert not p.unstable_at_design and not mu.unstable_at_design
@@ -76,6 +77,9 @@ def test_limits_match_a_numpy_scan(loop1):
         # Same grid, same bisection: the same limit up to round-off of the eigenvalues.
         assert getattr(p, side).q == pytest.approx(q, abs=1e-6)
         assert getattr(p, side).frequency_hz == pytest.approx(fz, rel=1e-7)
+        # The adaptive scan (the default) brackets the same crossing on its own points.
+        assert abs(getattr(pa, side).q - q) <= 0.01
+        assert getattr(pa, side).frequency_hz == pytest.approx(fz, rel=1e-6)
         # Brent on the δq LFT and the real-μ sweep: within their tolerances.
         assert abs(getattr(mu, side).q - q) <= 0.02
         assert abs(rmu[side]["q"] - q) <= 0.05

@@ -1,4 +1,4 @@
-"""Weights (spec 03 §3.1), the generalised plant (§3.2) and max|z_q|."""
+"""Weights, the generalised plant and max|z_q| (docs/user-guide.md)."""
 import doctest
 import math
 from pathlib import Path
@@ -33,7 +33,7 @@ def siso(system, s):
 
 
 def common_weights():
-    """Model 1 base weights of spec 05 (plant wiring names are applied by the plant)."""
+    """Model 1 base weights of the source (plant wiring names are applied by the plant)."""
     lp, hp, k = weights.low_pass, weights.high_pass, weights.constant
     n = dict(inputs="in", outputs="out")
     return {
@@ -174,7 +174,7 @@ def gk_weights():
 @pytest.mark.parametrize("method,extra,n", [("q", q_weights, 18), ("g", g_weights, 17),
                                             ("gq", g_weights, 17), ("gk", gk_weights, 17)])
 def test_model1_state_count(m1, design, method, extra, n):
-    # 4 structural + 2 aero (R. T. Jones) + 2 motor + weights (spec 03 §3.2)
+    # 4 structural + 2 aero (R. T. Jones) + 2 motor + weights (docs/user-guide.md: Weights, generalised plant and cases)
     G = plant.generalised_plant(m1, *design, method, {**common_weights(), **extra()})
     assert G.n_states == n
     assert sum(s.startswith("ase_") for s in G.P.state_labels) == 8
@@ -352,7 +352,7 @@ def test_weights_may_be_transfer_functions(m1, design):
 # --- max|z_q| ------------------------------------------------------------------------------
 
 def test_max_z_q_model1(m1, design):
-    """Spec 03 §3.2 quotes 0.0706 N/Pa and 0.00121 N m/Pa from an independent computation
+    """0.0706 N/Pa and 0.00121 N m/Pa are the values of an independent computation
     (the source: 0.073, 0.00128)."""
     speed, _ = design
     W_cmd = common_weights()["W_cmd"]

@@ -1,4 +1,4 @@
-"""Robust flutter margins (spec 02 §2.4): the uncertain plant's closure against the
+"""Robust flutter margins (docs/user-guide.md: Robust flutter margins): the uncertain plant's closure against the
 engine's model rebuilt with perturbed parameters, the robust interval against the
 nominal μ-method (no uncertainty) and a brute-force search over the parameter box,
 and the destabilising perturbation substituted back into a rebuilt model."""

@@ -1,4 +1,4 @@
-"""Hybrid time simulation (spec 04): the engine against independent integrators and
+"""Hybrid time simulation (docs/simulation.md): the engine against independent integrators and
 analyses, the LCO/step post-processing, the DF comparison and the CLI contract.
 
 Expected values come from independent computations only: scipy's solve_ivp on the
@@ -14,7 +14,7 @@ import asecli
 from asecli import _core
 from asecli.simulation import simulate as S
 
-Q, FP, PULSE = 500.0, 0.2, 1.0   # the source's AE run (spec 04 §4.5)
+Q, FP, PULSE = 500.0, 0.2, 1.0   # the source's AE run (docs/simulation.md)
 
 
 @pytest.fixture(scope="module")
@@ -101,7 +101,7 @@ def test_df_tolerance_uses_the_true_keq_slope():
 
 
 def test_pulses_of_the_source(m1):
-    """Spec 04 §4.5: 0.1 N m decays to 0, 1 and 10 N m reach the same LCO."""
+    """The source's AE run: 0.1 N m decays to 0, 1 and 10 N m reach the same LCO."""
     runs = {M: S.simulate_model(m1, Q, FP, M, 10.0, 40.0, integrator="exact") for M in
             (0.1, 1.0, 10.0)}
     assert runs[0.1].lco.status == "decayed" and not runs[0.1].lco.settled

@@ -155,6 +155,10 @@ DqLft shaft_lft(const AeroelasticModel& model, double U, double q0) {
 }
 
 DqLft ase_plant(const AeroelasticModel& model, double U, double q0) {
+    if (!model.data().has_actuator)
+        throw InvalidInput(model.data().source +
+                           ": the ASE plant needs the [actuator] table, which this model "
+                           "file does not have (fin-only analyses run without it)");
     DqLft lft = shaft_lft(model, U, q0);
     const StateSpace blocks = append({lft.P, actuator_block(model.data().actuator), encoder_block()});
     lft.P = interconnect(blocks,

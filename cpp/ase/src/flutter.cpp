@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <optional>
 
 #include <Eigen/Eigenvalues>
 
@@ -19,6 +20,7 @@ void check_options(const SearchOptions& o) {
     require(std::isfinite(o.tolerance) && o.tolerance > 0, "tolerance", o.tolerance, "> 0");
     require(o.scan_points >= 1, "scan_points", o.scan_points, ">= 1");
     require(o.max_iterations >= 1, "max_iterations", o.max_iterations, ">= 1");
+    require(o.max_stride >= 1, "max_stride", o.max_stride, ">= 1");
 }
 
 // Crossing data from one eigen-decomposition: critical eigenvalue and its mode label.
@@ -136,6 +138,43 @@ private:
     Eigen::VectorXcd multiplier_;
 };
 
+// M(jω) of the δq channel in modal form, D11 + Σ_i (C1 x_i)(y_iᴴ B1) / (jω − λ_i) from one
+// eigen-decomposition of A: O(n) per frequency. Built only when every eigenvalue is well
+// conditioned (|x_i| |y_i| / |y_iᴴ x_i| <= 1e8, so the residues lose at most eight digits);
+// otherwise nullopt and the Hessenberg form serves.
+class ModalDqResponse {
+public:
+    static std::optional<ModalDqResponse> build(const StateSpace& P) {
+        if (!P.A.allFinite()) throw NumericalError("system matrix has non-finite entries");
+        const Eigen::EigenSolver<Eigen::MatrixXd> es(P.A, true);
+        if (es.info() != Eigen::Success) return std::nullopt;
+        const Eigen::MatrixXcd X = es.eigenvectors();  // unit columns
+        const Eigen::PartialPivLU<Eigen::MatrixXcd> lu(X);
+        const Eigen::MatrixXcd Y = lu.inverse();
+        if (!Y.allFinite() || Y.rowwise().norm().maxCoeff() > 1e8) return std::nullopt;
+        ModalDqResponse m;
+        m.lambda_ = es.eigenvalues();
+        m.c_ = P.C.topRows(2).cast<std::complex<double>>() * X;
+        m.b_ = Y * P.B.leftCols(2).cast<std::complex<double>>();
+        m.d_ = P.D.topLeftCorner(2, 2).cast<std::complex<double>>();
+        return m;
+    }
+
+    Eigen::Matrix2cd operator()(double w) const {
+        Eigen::Matrix2cd M = d_;
+        const std::complex<double> jw(0.0, w);
+        for (Eigen::Index i = 0; i < lambda_.size(); ++i)
+            M.noalias() += (1.0 / (jw - lambda_[i])) * (c_.col(i) * b_.row(i));
+        return M;
+    }
+
+private:
+    Eigen::VectorXcd lambda_;
+    Eigen::Matrix<std::complex<double>, 2, Eigen::Dynamic> c_;
+    Eigen::Matrix<std::complex<double>, Eigen::Dynamic, 2> b_;
+    Eigen::Matrix2cd d_;
+};
+
 // The flutter root of mu_search's bracket followed from the critical eigenvalue at the
 // bracket's secant point: Newton's method on F(δ, ω) = det(I − δ M(jω)) = 0 (δ = q − q0),
 // whose roots are the δ putting an eigenvalue of the closed A at jω. The result is
@@ -193,8 +232,13 @@ SearchResult mu_search(const DqLft& lft, double q_lo, double q_hi, const SearchO
         c.speed = lft.speed;
         return c;
     };
+    detail::ReachingAbscissa reaching;
+    const detail::ScanEvaluator reach = [&](double q) {
+        const detail::AbscissaReach r = reaching(lft, q - lft.q0);
+        return detail::ScanValue{r.abscissa, r.reach_up, r.reach_down};
+    };
     if (o.algorithm != SearchAlgorithm::Newton)
-        return detail::two_sided_search(margin, lft.q0, q_lo, q_hi, o, crossing);
+        return detail::two_sided_search(margin, lft.q0, q_lo, q_hi, o, crossing, reach);
     std::optional<DqChannelResponse> M;  // built at the first bracket
     return detail::two_sided_search(margin, lft.q0, q_lo, q_hi, o, crossing,
                                     [&](const detail::Bracket& b) {
@@ -202,7 +246,7 @@ SearchResult mu_search(const DqLft& lft, double q_lo, double q_hi, const SearchO
         if (const auto x = newton_flutter_root(lft, *M, margin, b, o.tolerance)) return *x;
         return detail::refine_root(margin, b.a, b.b, b.fa, b.fb, o.tolerance,
                                    SearchAlgorithm::Brent, o.max_iterations);
-    });
+    }, reach);
 }
 
 SearchResult q_search_rebuild(const AeroelasticModel& model, double U, double q0, double q_lo,
@@ -250,7 +294,10 @@ SearchResult speed_search(const AeroelasticModel& model, double rho, double U0, 
 
 RealMuPeaks real_mu_peaks(const DqLft& lft, const std::vector<double>& omegas) {
     require(omegas.size() >= 2, "number of frequencies", static_cast<double>(omegas.size()), ">= 2");
-    DqChannelResponse M_of(lft.P);
+    std::optional<ModalDqResponse> modal = ModalDqResponse::build(lft.P);
+    std::optional<DqChannelResponse> hessenberg;
+    if (!modal) hessenberg.emplace(lft.P);
+    auto M_of = [&](double w) { return modal ? (*modal)(w) : (*hessenberg)(w); };
     auto eig2 = [](const Eigen::Matrix2cd& M) {
         const std::complex<double> tr = M.trace(), det = M.determinant();
         const std::complex<double> disc = std::sqrt(tr * tr / 4.0 - det);

@@ -77,8 +77,15 @@ SearchResult loop_q_search_rebuild(const ControlLoop& loop, double U, double q0,
     require(std::isfinite(q_lo) && std::isfinite(q_hi) && q_lo <= q0 && q0 <= q_hi && q_hi > q_lo,
             "search range [Pa] around q0 = " + std::to_string(q0), q_hi - q_lo,
             "a non-empty range containing q0");
+    require(o.max_stride >= 1, "max_stride", o.max_stride, ">= 1");
     detail::SpectralAbscissa abscissa;
     detail::CountedFunction margin([&](double q) { return abscissa(loop.lft(U, q).P.A); });
+    // The adaptive scan's rates from the rebuilt plant's own δq channel at q (dA/dq there).
+    detail::ReachingAbscissa reaching;
+    const detail::ScanEvaluator reach = [&](double q) {
+        const detail::AbscissaReach r = reaching(loop.lft(U, q), 0.0);
+        return detail::ScanValue{r.abscissa, r.reach_up, r.reach_down};
+    };
     return detail::two_sided_search(margin, q0, q_lo, q_hi, o, [&](double q) {
         const DqLft l = loop.lft(U, q);
         const ModalDecomposition md = modal_decomposition(l.P.A, l.P.states);
@@ -91,7 +98,7 @@ SearchResult loop_q_search_rebuild(const ControlLoop& loop, double U, double q0,
         c.frequency_hz = frequency_hz(c.eigenvalue);
         c.mode = md.labels[k];
         return c;
-    });
+    }, reach);
 }
 
 std::vector<LoopEnvelopeLine> loop_envelope(const ControlLoop& loop,

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <fstream>
 #include <set>
+#include <stdexcept>
 #include <sstream>
 
 #define TOML_HEADER_ONLY 1
@@ -11,6 +12,7 @@
 
 #include "ase/atmosphere.hpp"
 #include "ase/errors.hpp"
+#include "ase/model_schema.hpp"
 
 namespace ase {
 
@@ -71,13 +73,15 @@ void ModelData::validate() const {
     const double det = s.plunge_mass * s.I_alpha - Sa * Sa;
     require(det > 0, "structure.x_cg", s.x_cg,
             "such that the mass matrix is positive definite (plunge_mass I_alpha > (mass x_cg)^2)");
-    const Actuator& a = actuator;
-    positive("actuator.k_T", a.k_T);
-    positive("actuator.T_cont", a.T_cont);
-    positive("actuator.T_peak", a.T_peak);
-    positive("actuator.J_m", a.J_m);
-    non_negative("actuator.c_m", a.c_m);
-    positive("actuator.N", a.N);
+    if (has_actuator) {
+        const Actuator& a = actuator;
+        positive("actuator.k_T", a.k_T);
+        positive("actuator.T_cont", a.T_cont);
+        positive("actuator.T_peak", a.T_peak);
+        positive("actuator.J_m", a.J_m);
+        non_negative("actuator.c_m", a.c_m);
+        positive("actuator.N", a.N);
+    }
     require(sensor.bits >= 1 && sensor.bits <= 32, "sensor.bits", sensor.bits, "in [1, 32]");
     const std::string& ind = aero.indicial;
     if (!(ind == "auto" || ind == "mazelsky-drischler" || ind == "generic-subsonic" ||
@@ -102,7 +106,14 @@ void ModelData::validate() const {
 
 namespace {
 
-// Reads typed keys of one table and rejects keys it does not know.
+std::string join(const std::vector<std::string>& words) {
+    std::string out;
+    for (const std::string& w : words) out += (out.empty() ? "" : ", ") + w;
+    return out;
+}
+
+// Reads typed keys of one table; every key it reads must be declared in the schema, and
+// every key of the file it did not read is refused with a hint from the schema.
 class TableReader {
 public:
     TableReader(const toml::table& root, const std::string& table, const std::string& file,
@@ -140,12 +151,36 @@ public:
         if (n->is_string()) return *n->value<std::string>();
         fail(key + " must be a string");
     }
-    // After all reads: any key not read is unknown.
+    // After all reads: any key not read is refused.
     void finish() const {
+        refuse_undeclared();
         if (!t_) return;
+        for (const auto& [k, v] : *t_)
+            if (!read_.count(std::string(k.str())))
+                fail("key '" + std::string(k.str()) + "' does not go with the other keys given");
+    }
+    // A missing key is often a misspelt one: name the undeclared keys first.
+    [[noreturn]] void missing(const std::string& what) const {
+        refuse_undeclared();
+        fail(what);
+    }
+    // Refuses any key the schema does not declare for this table, saying where a key
+    // of another table belongs or which declared key a misspelling is closest to.
+    void refuse_undeclared() const {
+        if (!t_) return;
+        const ModelSchema& schema = model_schema();
         for (const auto& [k, v] : *t_) {
             const std::string key(k.str());
-            if (!read_.count(key)) fail("unknown key '" + key + "'");
+            if (schema.has_key(name_, key)) continue;
+            for (const SchemaTable& other : schema.tables)
+                if (schema.has_key(other.name, key))
+                    throw InvalidInput(file_ + ": key '" + key + "' belongs in [" + other.name +
+                                       "], not [" + name_ + "]");
+            const std::vector<std::string> known = schema.keys_of(name_);
+            const std::string near = closest_match(key, known);
+            throw InvalidInput(file_ + ": unknown key '" + key + "' in [" + name_ + "]" +
+                               (near.empty() ? " (known keys: " + join(known) + ")"
+                                             : " (did you mean '" + near + "'?)"));
         }
     }
     [[noreturn]] void fail(const std::string& what) const {
@@ -154,9 +189,12 @@ public:
 
 private:
     const toml::node* find(const std::string& key) {
+        if (!model_schema().has_key(name_, key))
+            throw std::logic_error("model loader reads [" + name_ + "] " + key +
+                                   ", which the schema does not declare");
         read_.insert(key);
         const toml::node* n = t_ ? t_->get(key) : nullptr;
-        if (!n) fail("missing key '" + key + "'");
+        if (!n) missing("missing key '" + key + "'");
         return n;
     }
     std::string file_, name_;
@@ -175,12 +213,21 @@ ModelData parse_model(const std::string& text, const std::string& source) {
         msg << source << ":" << e.source().begin.line << ": malformed TOML: " << e.description();
         throw InvalidInput(msg.str());
     }
-    static const std::set<std::string> known{"model", "structure", "actuator", "sensor", "flight",
-                                             "aero"};
-    for (const auto& [k, v] : root)
-        if (!known.count(std::string(k.str())))
-            throw InvalidInput(source + ": unknown table [" + std::string(k.str()) +
-                               "] (expected model, structure, actuator, sensor, flight, aero)");
+    const ModelSchema& schema = model_schema();
+    std::vector<std::string> tables;
+    for (const SchemaTable& t : schema.tables) tables.push_back(t.name);
+    for (const auto& [k, v] : root) {
+        const std::string name(k.str());
+        if (schema.has_table(name)) continue;
+        for (const std::string& t : tables)
+            if (schema.has_key(t, name))
+                throw InvalidInput(source + ": key '" + name + "' belongs in [" + t +
+                                   "], not at the top level");
+        const std::string near = closest_match(name, tables);
+        throw InvalidInput(source + ": unknown table [" + name + "]" +
+                           (near.empty() ? " (expected " + join(tables) + ")"
+                                         : " (did you mean [" + near + "]?)"));
+    }
 
     ModelData m;
     m.source = source;
@@ -195,35 +242,94 @@ ModelData parse_model(const std::string& text, const std::string& source) {
 
     TableReader st(root, "structure", source);
     Structure& s = m.structure;
-    s.a = st.number("a");
+    // Either the key itself or its convenience form, never both; the converted values
+    // are echoed so the user sees what was analysed.
+    auto one_of = [&](const std::string& key, const std::string& alt) {
+        if (st.has(key) && st.has(alt))
+            st.fail("give either " + key + " or " + alt + ", not both");
+        if (!st.has(key) && !st.has(alt))
+            st.missing("missing key '" + key + "' (or " + alt + ")");
+        return st.has(alt);
+    };
+    auto check = [&](bool ok, const std::string& key, double v, const std::string& range) {
+        try {
+            require(ok, key, v, range);
+        } catch (const InvalidInput& e) {
+            throw InvalidInput(source + ": " + e.what());
+        }
+    };
+    auto convert = [&](const std::string& key, double value, const std::string& unit,
+                       const std::string& alt, double input, const std::string& input_unit) {
+        m.converted.push_back({"structure." + key, value, unit, "structure." + alt, input,
+                               input_unit});
+        return value;
+    };
     s.b = st.number("b");
+    if (one_of("a", "elastic_axis_pct")) {
+        const double pct = st.number("elastic_axis_pct");
+        check(std::isfinite(pct) && pct > 0 && pct < 100, "structure.elastic_axis_pct", pct,
+                "in (0, 100) % chord");
+        s.a = convert("a", 2.0 * pct / 100.0 - 1.0, "semichords", "elastic_axis_pct", pct,
+                      "% chord");
+    } else {
+        s.a = st.number("a");
+    }
     s.span = st.number("span");
     s.mass = st.number("mass");
     s.plunge_mass = st.number("plunge_mass");
     s.I_alpha = st.number("I_alpha");
-    s.k_h = st.number("k_h");
-    s.k_alpha = st.number("k_alpha");
+    const double two_pi = 2.0 * M_PI;
+    if (one_of("k_h", "f_h")) {
+        const double f = st.number("f_h");
+        check(std::isfinite(f) && f > 0, "structure.f_h", f, "> 0 Hz");
+        s.k_h = convert("k_h", s.plunge_mass * std::pow(two_pi * f, 2), "N/m", "f_h", f, "Hz");
+    } else {
+        s.k_h = st.number("k_h");
+    }
+    if (one_of("k_alpha", "f_alpha")) {
+        const double f = st.number("f_alpha");
+        check(std::isfinite(f) && f > 0, "structure.f_alpha", f, "> 0 Hz");
+        s.k_alpha = convert("k_alpha", s.I_alpha * std::pow(two_pi * f, 2), "N m/rad",
+                            "f_alpha", f, "Hz");
+    } else {
+        s.k_alpha = st.number("k_alpha");
+    }
     s.c_h = st.number("c_h");
     s.c_alpha = st.number("c_alpha");
-    s.x_cg = st.number("x_cg");
+    if (one_of("x_cg", "cg_pct")) {
+        const double pct = st.number("cg_pct");
+        check(std::isfinite(pct) && pct >= 0 && pct <= 100, "structure.cg_pct", pct,
+                "in [0, 100] % chord");
+        s.x_cg = convert("x_cg", s.b * (2.0 * pct / 100.0 - 1.0 - s.a), "m", "cg_pct", pct,
+                         "% chord");
+    } else {
+        s.x_cg = st.number("x_cg");
+    }
     st.finish();
 
-    TableReader ac(root, "actuator", source);
-    Actuator& a = m.actuator;
-    a.k_T = ac.number("k_T");
-    a.T_cont = ac.number("T_cont");
-    a.T_peak = ac.number("T_peak");
-    a.J_m = ac.number("J_m");
-    a.c_m = ac.number("c_m");
-    a.N = ac.number("N");
-    ac.finish();
+    TableReader ac(root, "actuator", source, /*required=*/false);
+    m.has_actuator = ac.present();
+    if (ac.present()) {
+        Actuator& a = m.actuator;
+        a.k_T = ac.number("k_T");
+        a.T_cont = ac.number("T_cont");
+        a.T_peak = ac.number("T_peak");
+        a.J_m = ac.number("J_m");
+        a.c_m = ac.number("c_m");
+        a.N = ac.number("N");
+        ac.finish();
+    }
 
-    TableReader se(root, "sensor", source);
-    m.sensor.bits = se.integer("bits");
-    se.finish();
+    TableReader se(root, "sensor", source, /*required=*/false);
+    if (se.present()) {
+        if (se.has("bits")) m.sensor.bits = se.integer("bits");
+        se.finish();
+    }
 
     TableReader fl(root, "flight", source);
     FlightPoint& f = m.flight;
+    if ((fl.has("altitude") || fl.has("mach")) && (fl.has("speed") || fl.has("density")))
+        fl.fail("give altitude and mach, or speed and density, not both");
     if (fl.has("altitude") || fl.has("mach")) {
         f.by_altitude = true;
         f.altitude = fl.number("altitude");
@@ -233,7 +339,7 @@ ModelData parse_model(const std::string& text, const std::string& source) {
         f.speed = fl.number("speed");
         f.density = fl.number("density");
     } else {
-        fl.fail("needs altitude and mach, or speed and density");
+        fl.missing("needs altitude and mach, or speed and density");
     }
     fl.finish();
 

@@ -77,6 +77,47 @@ std::pair<std::optional<Bracket>, int> scan_first_crossing(CountedFunction& f, d
     return {first, changes};
 }
 
+std::pair<std::optional<Bracket>, int> adaptive_scan_first_crossing(
+    CountedFunction& f, const ScanEvaluator& g, double x0, const ScanValue& v0, double x_end,
+    int points, int max_stride, bool count_all) {
+    constexpr double kSafety = 0.5;  // step = this fraction of the first-order reach
+    std::optional<Bracket> first;
+    int changes = 0;
+    const double s = x_end >= x0 ? 1.0 : -1.0;
+    const double h_min = std::abs(x_end - x0) / points, h_max = max_stride * h_min;
+    double x = x0, h_cap = h_max;
+    ScanValue cur = v0;
+    while (s * (x_end - x) > 0) {
+        const double ahead = s > 0 ? cur.reach_up : cur.reach_down;
+        // Inside an unstable stretch (counting on) the reach means nothing: uniform steps.
+        const double h =
+            cur.margin >= 0 ? h_min : std::max(h_min, std::min(kSafety * ahead, h_cap));
+        // The last step lands on x_end (no sliver of a step before it).
+        const bool last = s * (x_end - x) <= h * (1 + 1e-9);
+        const double xn = last ? x_end : x + s * h;
+        ScanValue next = g(xn);
+        f.counted(next.margin, xn);
+        const bool change = (next.margin >= 0) != (cur.margin >= 0);
+        const double step = std::abs(xn - x);
+        if (!change && step > h_min * (1 + 1e-9)) {
+            const double back = s > 0 ? next.reach_down : next.reach_up;
+            if (kSafety * back < step) {  // the far end does not vouch for the step
+                h_cap = std::max(h_min, std::min(kSafety * back, 0.5 * step));
+                continue;
+            }
+        }
+        h_cap = h_max;
+        if (change) {
+            ++changes;
+            if (!first && cur.margin < 0) first = Bracket{x, xn, cur.margin, next.margin};
+            if (first && !count_all) break;
+        }
+        x = xn;
+        cur = next;
+    }
+    return {first, changes};
+}
+
 std::vector<GridCrossing> grid_sign_changes(CountedFunction& f, const std::vector<double>& xs,
                                             double tol, SearchAlgorithm algorithm,
                                             int max_iterations, double& f_first, double& f_last) {

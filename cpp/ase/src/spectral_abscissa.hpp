@@ -2,8 +2,13 @@
 // Private: the spectral abscissa max Re λ(A) with one reused eigenvalue solver, so a
 // search that evaluates it hundreds of times allocates its Schur workspace once. Same
 // algorithm as max_real_part (bit-identical values).
-#include <Eigen/Eigenvalues>
+#include <cmath>
+#include <limits>
 
+#include <Eigen/Eigenvalues>
+#include <Eigen/LU>
+
+#include "ase/aeroelastic.hpp"
 #include "ase/errors.hpp"
 
 namespace ase::detail {
@@ -20,6 +25,78 @@ public:
 
 private:
     Eigen::EigenSolver<Eigen::MatrixXd> solver_;
+};
+
+// The spectral abscissa of A(p) at one p and, for each direction of p, its first-order
+// reach: the smallest |Re λ| / |Re λ'| over the stable eigenvalues moving towards the
+// imaginary axis in that direction, λ' = yᴴ A' x / (yᴴ x) with A' = dA/dp = Bp Cp (right
+// eigenvectors x, left ones the rows of X⁻¹). +inf where no eigenvalue moves towards the
+// axis. A nearly defective eigenvalue (condition number κ > 1e6) counts with |λ'| in
+// both directions.
+struct AbscissaReach {
+    double abscissa = 0;
+    double reach_up = 0;    // towards larger p
+    double reach_down = 0;  // towards smaller p
+};
+
+class ReachingAbscissa {
+public:
+    AbscissaReach operator()(const Eigen::MatrixXd& A, const Eigen::MatrixXd& Bp,
+                             const Eigen::MatrixXd& Cp) {
+        if (!A.allFinite()) throw NumericalError("system matrix has non-finite entries");
+        solver_.compute(A, true);
+        if (solver_.info() != Eigen::Success)
+            throw NumericalError("eigenvalue computation did not converge");
+        const Eigen::VectorXcd& lam = solver_.eigenvalues();
+        AbscissaReach r;
+        r.abscissa = lam.real().maxCoeff();
+        r.reach_up = r.reach_down = std::numeric_limits<double>::infinity();
+        X_ = solver_.eigenvectors();
+        lu_.compute(X_);
+        Xinv_ = lu_.inverse();
+        W_ = Xinv_ * Bp.cast<std::complex<double>>();
+        Z_ = Cp.cast<std::complex<double>>() * X_;
+        for (Eigen::Index i = 0; i < lam.size(); ++i) {
+            // Eigenvalue condition number |x| |y| / |yᴴ x| (columns of X have unit norm).
+            const double kappa = Xinv_.row(i).norm();
+            const double rate = (W_.row(i) * Z_.col(i)).value().real();
+            if (!std::isfinite(kappa) || !std::isfinite(rate)) {
+                r.reach_up = r.reach_down = 0.0;
+                return r;
+            }
+            const double gap = -lam[i].real();
+            if (gap <= 0) continue;
+            if (kappa > kMaxCondition) {
+                // Nearly defective (two eigenvalues about to meet or just split): the
+                // sign of its rate means little, its size bounds the motion of the pair
+                // over a step (the split grows like a square root, slower than the
+                // tangent), so it counts in both directions.
+                const double reach = gap / std::abs(rate);
+                r.reach_up = std::min(r.reach_up, reach);
+                r.reach_down = std::min(r.reach_down, reach);
+                continue;
+            }
+            if (rate == 0.0) continue;
+            double& reach = rate > 0 ? r.reach_up : r.reach_down;
+            reach = std::min(reach, gap / std::abs(rate));
+        }
+        return r;
+    }
+
+    // The closed δq LFT at δq: A(δq) = A + B1 δq (I − δq D11)⁻¹ C1, A' = B1 (I − δq D11)⁻² C1.
+    AbscissaReach operator()(const DqLft& lft, double dq) {
+        const Eigen::Matrix2d X =
+            Eigen::Matrix2d::Identity() - dq * lft.P.D.topLeftCorner<2, 2>();
+        const Eigen::Matrix2d inv = X.inverse();
+        return (*this)(lft.closed_a(dq), lft.P.B.leftCols<2>() * (inv * inv),
+                       lft.P.C.topRows<2>());
+    }
+
+private:
+    static constexpr double kMaxCondition = 1e6;
+    Eigen::EigenSolver<Eigen::MatrixXd> solver_;
+    Eigen::PartialPivLU<Eigen::MatrixXcd> lu_;
+    Eigen::MatrixXcd X_, Xinv_, W_, Z_;
 };
 
 }  // namespace ase::detail

@@ -10,7 +10,7 @@
 
 #include "ase/errors.hpp"
 
-// Derivation (spec 01 §1.2, "Supersonic indicial functions").
+// Derivation.
 //
 // Kernel. A uniform downwash w switched on at t = 0 gives Δp = 2ρa∞ w P(x/λ), λ = a∞ t.
 // For M > 1 the pressure at x depends only on the downwash ahead of x, so writing
@@ -369,7 +369,7 @@ double pitch_damping(const IndicialSet& set) {
 // two or more exponentials is approached only as exponents merge with diverging,
 // cancelling amplitudes (b e^{-β1 s} - b e^{-β2 s} -> s e^{-β s}). At a = -0.6,
 // fit_exponentials finds no admissible 3-term fit of any of the 12 functions of M 1.2,
-// 1.5, 2.0, and the published fits of spec 01 show coincident β for the same reason.
+// 1.5, 2.0, and the published fits show coincident β for the same reason.
 // A time-domain fit also misses the lag Σ b_i/β_i by 5-18 %, and at M 1.5, a = -0.6,
 // where 2π D_cM ≈ 1.34 and 4π φ_cMq(∞) ≈ -1.24 nearly cancel, that more than doubles
 // the pitch damping. Hence:
@@ -378,7 +378,7 @@ double pitch_damping(const IndicialSet& set) {
 //    lies on this bound);
 //  - the lag and the initial value are imposed exactly, linear constraints on b: the
 //    low-frequency aerodynamic damping is that of the exact functions, and the fit
-//    passes the piston-theory check of spec 01 at s = 0 (as it passes Ackeret's at ∞);
+//    passes the piston-theory check at s = 0 (as it passes Ackeret's at ∞);
 //  - for fixed β the amplitudes solve the linear least-squares problem with rows
 //      time  (fit - φ)(s_j) / (φ_scale √N_t)              the source's samples
 //      freq  w (T_fit - T)(i k_m) / (|T(i k_m)| √N_k)     real and imaginary parts,

@@ -64,7 +64,7 @@ FreeplaySystem::FreeplaySystem(const AeroelasticModel& model, const SimOptions& 
     cgd_ = cad_;
     if (!ae) cgd_(find_name(S_.states, "theta_m_dot")) -= 1.0 / act.N;
 
-    // Contact damper from the coefficient of restitution (spec 04 §4.2); none for δ = 0.
+    // Contact damper from the coefficient of restitution (docs/simulation.md); none for δ = 0.
     const double eps = opt_.freeplay.restitution;
     if (eps < 1.0 && delta_ > 0) {
         const double le = std::log(eps);

@@ -1,4 +1,4 @@
-"""``asecli`` command line (spec 06 §6.4): parse, validate, call the library, print.
+"""``asecli`` command line (docs/user-guide.md: Command line): parse, validate, call the library, print.
 
 Exit codes: 0 success, 2 bad input, 3 numerical failure. Results go to stdout
 (``--json``: JSON only); messages and progress bars to stderr.
@@ -12,7 +12,7 @@ from __future__ import annotations
 import sys
 
 from . import openloop, runner, simulate, synthesis
-from .common import RAW, Parser, run
+from .common import RAW, Parser, VersionAction, run
 
 GROUPS = (openloop, synthesis, simulate, runner)
 
@@ -23,6 +23,7 @@ def build_parser() -> Parser:
                "flutter searches, sweeps, envelopes and freeplay LCO.",
                formatter_class=RAW,
                epilog="Run 'asecli COMMAND --help' for the options and examples of a command.")
+    p.add_argument("--version", action=VersionAction)
     sub = p.add_subparsers(dest="command", required=True, parser_class=Parser)
     for group in GROUPS:
         group.register(sub)
@@ -30,6 +31,18 @@ def build_parser() -> Parser:
 
 
 def main(argv=None) -> int:
+    """The ``asecli`` entry point; ``argv`` None is the process's own command line, for
+    which Ctrl-C is armed (:mod:`asecli.cli.interrupt`)."""
+    if argv is None:
+        from .interrupt import install, report
+
+        install("asecli")
+        try:
+            args = build_parser().parse_args()
+        except KeyboardInterrupt:
+            return report("asecli")
+        install(args.command)
+        return run(args)
     return run(build_parser().parse_args(argv))
 
 

@@ -2,9 +2,14 @@
 ``study``."""
 from __future__ import annotations
 
-from ..defaults import FLUTTER_TOLERANCE, FREEPLAYS_DEG, MATCHPOINT_ALTITUDE_RANGE
-from .common import (add_command, condition, degrees, emit, examples, flight_options, load,
-                     output_options, progress_bar)
+from pathlib import Path
+
+from ..defaults import (FLUTTER_TOLERANCE, FREEPLAYS_DEG, MATCHPOINT_ALTITUDE_RANGE,
+                        MAX_SCAN_POINTS)
+from .common import (JSON_HELP, add_command, condition, degrees, emit, examples,
+                     flight_options, load, output_options, progress_bar, report_folder_options)
+
+MODEL_HELP = "model file (TOML; the bundled ones are data/models/model1-3.toml)"
 
 AERO_VALIDITY = """validity of the aerodynamic models:
   steady, quasi-steady, incompressible  incompressible theory (M < 0.3 strictly;
@@ -28,17 +33,20 @@ def register(sub):
                         "--range 0 3000",
                         "asecli flutter data/models/model2.toml --altitude 0 --mach 0.6 "
                         "--method pk") + "\n" + AERO_VALIDITY)
-    f.add_argument("model")
+    f.add_argument("model", help=MODEL_HELP)
     flight_options(f)
     f.add_argument("--vary", choices=("q", "speed"), default="q",
                    help="q: dynamic pressure at fixed airspeed; speed: airspeed at fixed density")
-    f.add_argument("--method", choices=("mu", "p", "pk", "k"), default="mu")
+    f.add_argument("--method", choices=("mu", "p", "pk", "k"), default="mu",
+                   help="mu: μ-method on the δq LFT; p: p-method on the rebuilt model; pk, k: "
+                        "frequency-domain methods on the exact aerodynamic transfer")
     f.add_argument("--range", nargs=2, type=float, metavar=("LO", "HI"),
                    help="bounds of the varied quantity (absolute q [Pa] or speed [m/s])")
     f.add_argument("--tolerance", type=float, default=FLUTTER_TOLERANCE,
                    help="on the varied quantity")
-    f.add_argument("--algorithm", choices=("brent", "bisection"), default="brent")
-    f.add_argument("--json", action="store_true")
+    f.add_argument("--algorithm", choices=("brent", "bisection"), default="brent",
+                   help="refinement of the bracketed crossing")
+    f.add_argument("--json", action="store_true", help=JSON_HELP)
 
     s = add_command(sub, "sweep", cmd_sweep, help="p-method eigenvalue sweep with mode tracking",
                     epilog=examples(
@@ -46,15 +54,17 @@ def register(sub):
                         "--points 1001 --plot s.png",
                         "asecli sweep data/models/model1.toml --vary speed --start 5 --stop 40 "
                         "--points 200 --csv s.csv"))
-    s.add_argument("model")
+    s.add_argument("model", help=MODEL_HELP)
     flight_options(s)
-    s.add_argument("--vary", choices=("q", "speed"), required=True)
+    s.add_argument("--vary", choices=("q", "speed"), required=True,
+                   help="q: dynamic pressure at fixed airspeed; speed: airspeed at fixed density")
     s.add_argument("--start", type=float, required=True, help="absolute q [Pa] or speed [m/s]")
-    s.add_argument("--stop", type=float, required=True)
-    s.add_argument("--points", type=int, default=1001)
-    s.add_argument("--plot", metavar="FILE")
-    s.add_argument("--csv", metavar="FILE")
-    s.add_argument("--json", action="store_true")
+    s.add_argument("--stop", type=float, required=True, help="absolute q [Pa] or speed [m/s]")
+    s.add_argument("--points", type=int, default=1001, help="sweep points, ends included")
+    s.add_argument("--plot", metavar="FILE", help="write the sweep figure (PNG)")
+    s.add_argument("--csv", metavar="FILE",
+                   help="write each mode's frequency, damping ratio and eigenvalue per point")
+    s.add_argument("--json", action="store_true", help=JSON_HELP)
     s.add_argument("--quiet", action="store_true", help="no progress bar")
 
     e = add_command(sub, "envelope", cmd_envelope, help="flutter envelope (altitude vs airspeed)",
@@ -62,13 +72,13 @@ def register(sub):
                         "asecli envelope data/models/model1.toml --plot env.png",
                         "asecli envelope data/models/model1.toml --alt-min -30000 --alt-max "
                         "20000 --alt-step 5000 --json"))
-    e.add_argument("model")
+    e.add_argument("model", help=MODEL_HELP)
     e.add_argument("--alt-min", type=float, default=-20000.0, help="[m]")
     e.add_argument("--alt-max", type=float, default=20000.0, help="[m]")
     e.add_argument("--alt-step", type=float, default=2000.0, help="[m]")
     e.add_argument("--mach", type=float, nargs="+",
                    help="Mach lines of a compressible/piston model (default: the model's Mach)")
-    e.add_argument("--plot", metavar="FILE")
+    e.add_argument("--plot", metavar="FILE", help="write the envelope figure (PNG)")
     output_options(e)
 
     lo, hi = MATCHPOINT_ALTITUDE_RANGE
@@ -76,12 +86,12 @@ def register(sub):
                      help="match point (Mach, altitude, speed) at fixed Mach",
                      epilog=examples("asecli matchpoint data/models/model2.toml --mach 0.6 --json",
                                      "asecli matchpoint data/models/model3.toml --mach 1.2"))
-    mp.add_argument("model")
+    mp.add_argument("model", help=MODEL_HELP)
     mp.add_argument("--mach", type=float, help="Mach number (default: the model's)")
     mp.add_argument("--alt-min", type=float, default=lo,
                     help=f"[m]; below 0 is the ISA continuation (default {lo:g})")
     mp.add_argument("--alt-max", type=float, default=hi, help=f"[m] (default {hi:g})")
-    mp.add_argument("--json", action="store_true")
+    mp.add_argument("--json", action="store_true", help=JSON_HELP)
 
     c = add_command(sub, "lco", cmd_lco, help="describing-function LCO search for pitch freeplay",
                     epilog=examples(
@@ -90,7 +100,7 @@ def register(sub):
                         "--plot keq.png",
                         "asecli lco data/models/model1.toml --q-sweep 200 700 26 --freeplay-deg "
                         f"{degrees(FREEPLAYS_DEG)} --plot a.png"))
-    c.add_argument("model")
+    c.add_argument("model", help=MODEL_HELP)
     flight_options(c)
     grp = c.add_mutually_exclusive_group(required=True)
     grp.add_argument("--q", type=float, help="dynamic pressure [Pa] at the flight-point airspeed")
@@ -98,7 +108,8 @@ def register(sub):
                      help="LCO amplitude vs q on N points")
     c.add_argument("--freeplay-deg", type=float, nargs="+", required=True,
                    help="freeplay half-width δ [deg] (total gap 2δ)")
-    c.add_argument("--plot", metavar="FILE")
+    c.add_argument("--plot", metavar="FILE",
+                   help="write the k_eq scan (--q) or the amplitude curves (--q-sweep) (PNG)")
     output_options(c)
 
     st = add_command(sub, "study", cmd_study,
@@ -107,11 +118,13 @@ def register(sub):
                          "asecli study data/models/model1.toml --out out/model1",
                          "asecli study data/models/model2.toml --mach 0.5 0.6 0.7 --out "
                          "out/model2"))
-    st.add_argument("model")
-    st.add_argument("--out", required=True, metavar="DIR")
+    st.add_argument("model", help=MODEL_HELP)
+    st.add_argument("--out", metavar="DIR",
+                    help="report folder (default out/<model file name without .toml>)")
+    report_folder_options(st, "out", default=lambda a: f"out/{Path(a.model).stem}")
     st.add_argument("--mach", type=float, nargs="+",
                     help="Mach numbers of a compressible model's study (default: the model's)")
-    st.add_argument("--quiet", action="store_true")
+    st.add_argument("--quiet", action="store_true", help="no progress messages on stderr")
 
 
 def _fmt_instability(tag, x, unit_q="Pa"):
@@ -123,16 +136,19 @@ def _fmt_instability(tag, x, unit_q="Pa"):
 
 def cmd_flutter(a):
     from ..engine.flutter import flutter
+    from ..engine.model import describe_conversion
 
     m = load(a.model, a.command, a.altitude, a.mach)
     r = flutter(m, vary=a.vary, method=a.method, condition=condition(m, a), range=a.range,
                 tolerance=a.tolerance, algorithm=a.algorithm).to_dict()
+    r["converted_inputs"] = m.converted_inputs()
     text = "\n".join([f"{r['model']} ({r['regime']}: {r['aero']}), method {r['method']}, "
                       f"vary {r['vary']}: "
                       f"start U = {r['speed']:.3f} m/s, ρ = {r['density']:.5g} kg/m³, "
                       f"q0 = {r['q0']:.2f} Pa, range {r['range'][0]:.6g}…{r['range'][1]:.6g}",
                       _fmt_instability("upper", r["upper"]), _fmt_instability("lower", r["lower"])]
-                     + [f"note: {n}" for n in r["notes"]])
+                     + [f"note: {n}" for n in r["notes"]]
+                     + [describe_conversion(c) for c in r["converted_inputs"]])
     emit(r, a.json, text)
 
 
@@ -187,6 +203,9 @@ def cmd_envelope(a):
     if not (a.alt_step > 0 and a.alt_max >= a.alt_min):
         raise InvalidInput(f"--alt-min {a.alt_min} --alt-max {a.alt_max} --alt-step {a.alt_step}:"
                            " need alt-min <= alt-max and alt-step > 0")
+    if (a.alt_max - a.alt_min) / a.alt_step + 1 > MAX_SCAN_POINTS:
+        raise InvalidInput(f"--alt-step {a.alt_step:g}: more than {MAX_SCAN_POINTS} altitudes "
+                           "between --alt-min and --alt-max (the limit); use a larger step")
     alts = np.arange(a.alt_min, a.alt_max + 0.5 * a.alt_step, a.alt_step)
     if m.compressible:
         from ..engine.matchpoint import mach_envelope
@@ -261,8 +280,9 @@ def cmd_lco(a):
         emit(r, a.json, "\n".join(lines))
         return
     lo, hi, n = a.q_sweep
-    if not (n >= 2 and float(n).is_integer() and 0 <= lo < hi):
-        raise InvalidInput(f"--q-sweep {lo} {hi} {n}: need 0 <= LO < HI and an integer N >= 2")
+    if not (2 <= n <= MAX_SCAN_POINTS and float(n).is_integer() and 0 <= lo < hi):
+        raise InvalidInput(f"--q-sweep {lo} {hi} {n}: need 0 <= LO < HI and an integer N in "
+                           f"[2, {MAX_SCAN_POINTS}]")
     import numpy as np
 
     qs = np.linspace(lo, hi, int(n))

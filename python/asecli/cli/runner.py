@@ -30,10 +30,12 @@ def _setup(a):
     from ..runner.cache import StageCache
     from ..runner.case_study import FULL, QUICK
 
-    if a.jobs < 1:
+    from ..defaults import MAX_JOBS
+
+    if not 1 <= a.jobs <= MAX_JOBS:
         from ..errors import InvalidInput
 
-        raise InvalidInput(f"--jobs {a.jobs}: must be >= 1")
+        raise InvalidInput(f"--jobs {a.jobs}: must be in [1, {MAX_JOBS}]")
     ref = None
     if a.reference:
         from ..io.reference import load_reference

@@ -2,17 +2,19 @@
 (a case and a controller), one run or an LCO sweep beside the describing function."""
 from __future__ import annotations
 
-from ..defaults import (FREEPLAYS_DEG, PULSE_MS, SAMPLE_RATE_HZ, SIM_ATOL, SIM_MAX_STEPS,
+from ..defaults import (FREEPLAYS_DEG, MAX_SIM_RUNS, PULSE_MS, SAMPLE_RATE_HZ, SIM_ATOL, SIM_MAX_STEPS,
                         SIM_RTOL, SIM_T_END_S)
-from .common import add_command, case_arg, degrees, emit, examples, load, progress_bar
+from .common import (add_command, case_arg, degrees, emit, examples, load, output_options,
+                     progress_bar)
 
 EPILOG = examples(
     "asecli simulate data/models/model1.toml --q 500 --freeplay-deg 0.2 --pulse-moment 1 "
     "--pulse-ms 10 --t-end 40 --json",
     "asecli simulate data/models/model1.toml --q 500 --freeplay-deg 0.2 --integrator exact "
     "--csv h.csv --plot h.png",
-    "asecli simulate --case 1 --controller K1.reduced.json --q 0 --freeplay-deg 0.05 --t-end 10",
-    "asecli simulate data/cases/case01.toml --controller K1.reduced.json --command none "
+    "asecli simulate --case 1 --controller out/case01/K.reduced.json --q 0 --freeplay-deg 0.05 "
+    "--t-end 10",
+    "asecli simulate data/cases/case01.toml --controller out/case01/K.reduced.json --command none "
     "--pulse-moment 1",
     "asecli simulate data/models/model1.toml --lco-sweep 300 700 9 --freeplay-deg "
     f"{degrees(FREEPLAYS_DEG)} --plot a.png") + """
@@ -40,12 +42,16 @@ def register(sub):
     sm.add_argument("--pulse-ms", type=float, default=PULSE_MS, metavar="MS",
                     help="pulse length [ms]")
     sm.add_argument("--t-end", type=float, default=SIM_T_END_S, metavar="T", help="run length [s]")
-    sm.add_argument("--integrator", choices=("cvode", "exact"), default="cvode")
-    sm.add_argument("--output-rate", type=float, default=SAMPLE_RATE_HZ, metavar="HZ")
+    sm.add_argument("--integrator", choices=("cvode", "exact"), default="cvode",
+                    help="cvode: CVODE BDF with contact root finding; exact: matrix exponential "
+                         "between contact events")
+    sm.add_argument("--output-rate", type=float, default=SAMPLE_RATE_HZ, metavar="HZ",
+                    help="rate of the recorded samples [Hz]")
     sm.add_argument("--restitution", type=float, default=1.0,
                     help="contact coefficient of restitution (1 = no contact damper)")
-    sm.add_argument("--rtol", type=float, default=SIM_RTOL)
-    sm.add_argument("--atol", type=float, default=SIM_ATOL)
+    sm.add_argument("--rtol", type=float, default=SIM_RTOL, help="CVODE relative tolerance")
+    sm.add_argument("--atol", type=float, default=SIM_ATOL,
+                    help="CVODE absolute tolerance (SI state units)")
     sm.add_argument("--max-steps", type=int, default=SIM_MAX_STEPS,
                     help="CVODE steps per output interval")
     g = sm.add_argument_group("closed loop (case mode)")
@@ -66,9 +72,9 @@ def register(sub):
     sm.add_argument("--lco-sweep", nargs=3, type=float, metavar=("LO", "HI", "N"),
                     help="LCO amplitude vs q on N points from simulation beside the DF")
     sm.add_argument("--csv", metavar="FILE", help="time histories (sweep: the points)")
-    sm.add_argument("--plot", metavar="FILE")
-    sm.add_argument("--json", action="store_true")
-    sm.add_argument("--quiet", action="store_true")
+    sm.add_argument("--plot", metavar="FILE", help="write the time histories (sweep: the "
+                    "amplitudes beside the DF) as a figure (PNG)")
+    output_options(sm)
 
 
 def _target(a):
@@ -124,6 +130,9 @@ def _lco_sweep(a, kind, spec):
     if not (n >= 1 and float(n).is_integer() and 0 <= lo <= hi):
         raise InvalidInput(f"--lco-sweep {lo} {hi} {n}: need 0 <= LO <= HI and an integer N >= 1")
     fps = list(FREEPLAYS_DEG) if a.freeplay_deg is None else a.freeplay_deg
+    if n * len(fps) > MAX_SIM_RUNS:
+        raise InvalidInput(f"--lco-sweep N {n:g} × {len(fps)} freeplays = {n * len(fps):g} runs: "
+                           f"above the limit of {MAX_SIM_RUNS} runs; fewer points or freeplays")
     kw = dict(t_end=a.t_end, pulse_ms=a.pulse_ms, integrator=a.integrator,
               pulse_moment=a.pulse_moment, progress=progress_bar(a))
     qs = np.linspace(lo, hi, int(n))

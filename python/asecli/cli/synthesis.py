@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from ..defaults import MU_GRID_POINTS, QSTUDY_Q_RANGE, SYNTHESIS_TIMEOUT_S
 from .common import (add_command, case_path, condition, emit, examples, flight_options, load,
-                     load_case, output_options, progress_bar, stage)
+                     load_case, output_options, progress_bar, report_folder_options, stage)
 
 CASE_HELP = "case file, or 1-13 for the bundled data/cases/caseNN.toml"
 
@@ -11,13 +11,15 @@ CASE_HELP = "case file, or 1-13 for the bundled data/cases/caseNN.toml"
 def register(sub):
     sy = add_command(sub, "synth", cmd_synth,
                      help="synthesise, reduce and save a case's controller",
-                     epilog=examples("asecli synth data/cases/case01.toml --out K1.json",
-                                     "asecli synth 1 --out K1.json --json          "
-                                     "(a number names a bundled case file)"))
+                     epilog=examples("asecli synth 1 --json          (a number names a "
+                                     "bundled case file; writes out/case01/K.json)",
+                                     "asecli synth data/cases/case01.toml --out "
+                                     "out/h1/K.json"))
     sy.add_argument("case", help=CASE_HELP)
     sy.add_argument("--out", metavar="K.json",
                     help="write the full-order controller here and the reduced one beside it "
-                         "as K.reduced.json")
+                         "as K.reduced.json (default out/caseNN/K.json, or out/<case file "
+                         "name>/K.json)")
     sy.add_argument("--timeout", type=float, default=SYNTHESIS_TIMEOUT_S,
                     help="wall-time limit of the synthesis worker [s] "
                          f"(default {SYNTHESIS_TIMEOUT_S:g})")
@@ -26,12 +28,14 @@ def register(sub):
     an = add_command(sub, "analyze", cmd_analyze,
                      help="closed-loop analyses of a controller on its case",
                      epilog=examples("asecli analyze data/cases/case01.toml --controller "
-                                     "K1.reduced.json --report out/case01",
-                                     "asecli analyze 1 --controller K1.json --q 0 1000 4000 "
-                                     "--json"))
+                                     "out/case01/K.reduced.json --report out/case01-analysis",
+                                     "asecli analyze 1 --controller out/case01/K.json --q 0 "
+                                     "1000 4000 --json"))
     an.add_argument("case", help=CASE_HELP)
-    an.add_argument("--controller", required=True, metavar="K.json")
+    an.add_argument("--controller", required=True, metavar="K.json",
+                    help="controller file (JSON, as written by 'asecli synth')")
     an.add_argument("--report", metavar="DIR", help="write report.md/.html, PNGs, summary.json")
+    report_folder_options(an)
     an.add_argument("--q", type=float, nargs="+", metavar="Q",
                     help="dynamic pressures [Pa] of the command responses (default: spread "
                          "over the stable range)")
@@ -48,8 +52,8 @@ def register(sub):
                      epilog=examples("asecli robust-flutter data/models/model1.toml "
                                      "--stiffness-unc 0.1 --damping-unc 0.2 --json",
                                      "asecli robust-flutter data/models/model1.toml --controller "
-                                     "K1.reduced.json --stiffness-unc 0.1"))
-    rf.add_argument("model")
+                                     "out/case01/K.reduced.json --stiffness-unc 0.1"))
+    rf.add_argument("model", help="model file (TOML)")
     flight_options(rf)
     rf.add_argument("--controller", metavar="K.json", help="analyse the ASE loop with it")
     rf.add_argument("--stiffness-unc", type=float, default=0.0, metavar="F",
@@ -73,16 +77,25 @@ def register(sub):
                     help="q_dist values [Pa] (default: the case's × 1/3, 2/3, 1, 4/3)")
     qs.add_argument("--q-range", type=float, nargs=2, metavar=("LO", "HI"),
                     default=QSTUDY_Q_RANGE, help="searched absolute q [Pa]")
-    qs.add_argument("--report", metavar="DIR")
+    qs.add_argument("--report", metavar="DIR", help="write report.md/.html, a figure and "
+                    "summary.json here")
+    report_folder_options(qs)
     output_options(qs)
 
 
 def cmd_synth(a):
+    from pathlib import Path
+
     from ..synthesis.design import design_controller, reduced_path
 
-    d = design_controller(load_case(a.case), timeout=a.timeout, progress=stage(a))
+    case = load_case(a.case)
+    d = design_controller(case, timeout=a.timeout, progress=stage(a))
     s = d.summary()
+    if a.out is None:  # under out/ (git-ignored), never loose in the working directory
+        label = f"case{case.number:02d}" if case.number is not None else Path(case.path).stem
+        a.out = Path("out") / label / "K.json"
     if a.out:
+        Path(a.out).parent.mkdir(parents=True, exist_ok=True)
         d.full.save(a.out)
         d.reduced.save(reduced_path(a.out))
         s["files"] = [str(a.out), str(reduced_path(a.out))]

@@ -1,4 +1,4 @@
-"""Closed-loop analyses of a controller on its case's physical plant (spec 03 §3.4).
+"""Closed-loop analyses of a controller on its case's physical plant (docs/user-guide.md: Closed-loop analyses).
 
 Everything here runs on the *unweighted* ASE plant of the engine closed with the
 controller by signal names (:func:`asecli._core.close_loop`): the weights only shape
@@ -30,8 +30,10 @@ __all__ = ["MEASUREMENTS", "CONTROLS", "check_signals", "controller_loop", "Limi
            "command_response", "bandwidth", "closed_loop_envelope", "closed_loop_lco",
            "closed_loop_mach_lines"]
 
-# Bracketing scan of the q searches, per side.
+# Bracketing scan of the q searches, per side: the shortest step is the range / SCAN_POINTS,
+# the longest ADAPTIVE_MAX_STRIDE of them (SearchOptions.adaptive_scan).
 SCAN_POINTS = 400
+ADAPTIVE_MAX_STRIDE = 16
 # Real-μ sweep grid [rad/s]: DC (divergence-like real crossings) and 0.0016 Hz … 1.6 kHz.
 REAL_MU_OMEGAS = np.concatenate([[0.0], np.logspace(-2, 4, 6000)])
 # An eigenvalue of M(jω) at round-off level reads as δq ~ 1e20 Pa; beyond this no limit.
@@ -106,17 +108,21 @@ def _limit(c) -> Optional[Limit]:
 
 def instability_limits(model: Model, controller: Controller, speed: float, q0: float,
                        q_range: Sequence[float], *, tolerance: float = 0.01,
-                       scan_points: int = SCAN_POINTS) -> Limits:
+                       scan_points: int = SCAN_POINTS, adaptive: bool = True) -> Limits:
     """μ-method on the closed loop's δq channel (the engine's exact eigenvalue search,
     bracketing on ``scan_points`` per side: a closed loop can have narrow unstable
-    windows in q that a coarse scan steps over)."""
+    windows in q that a coarse scan steps over). ``adaptive``: steps bounded by the
+    eigenvalues' first-order reach of the imaginary axis, between the uniform step and
+    ADAPTIVE_MAX_STRIDE of them (SearchOptions.adaptive_scan); False: the uniform scan."""
     lo, hi = check_range(q_range, q0)
     opts = _core.SearchOptions()
     opts.tolerance = tolerance
     opts.scan_points = scan_points
-    # Same first crossing (same bracket, same refinement) without scanning on to count
-    # the boundaries beyond it, which Limits does not report.
+    # Same first crossing without scanning on to count the boundaries beyond it, which
+    # Limits does not report.
     opts.count_crossings = False
+    opts.adaptive_scan = bool(adaptive)
+    opts.max_stride = ADAPTIVE_MAX_STRIDE
     r = _core.mu_search(controller_loop(model, controller, speed, q0), lo, hi, opts)
     return Limits("mu", speed, q0, (lo, hi), _limit(r.upper), _limit(r.lower),
                   r.unstable_at_start)
@@ -148,17 +154,21 @@ def check_range(q_range, q0) -> tuple:
 
 def rebuilt_limits(model: Model, controller: Controller, speed: float, q0: float,
                    q_range: Sequence[float], *, points: int = SCAN_POINTS,
-                   tolerance: float = 0.01) -> Limits:
+                   tolerance: float = 0.01, adaptive: bool = True) -> Limits:
     """p-method: the plant rebuilt at each q and closed again; a scan from q0 outwards
     on ``points`` steps per side brackets the first sign change of the spectral
     abscissa, bisection refines it to ``tolerance`` [Pa] (the engine's
-    ``loop_q_search_rebuild``). No limits when the design point itself is unstable."""
+    ``loop_q_search_rebuild``). ``adaptive`` as in :func:`instability_limits` (the
+    rates from the plant rebuilt at each scan point). No limits when the design point
+    itself is unstable."""
     lo, hi = check_range(q_range, q0)
     opts = _core.SearchOptions()
     opts.tolerance = tolerance
     opts.scan_points = points
     opts.count_crossings = False
     opts.algorithm = _core.SearchAlgorithm.bisection
+    opts.adaptive_scan = bool(adaptive)
+    opts.max_stride = ADAPTIVE_MAX_STRIDE
     r = _core.loop_q_search_rebuild(_loop(model, controller), float(speed), float(q0), lo, hi,
                                     opts)
 
@@ -291,7 +301,7 @@ def closed_loop_lco(model: Model, controller: Controller, speed: float, q: float
                     freeplay_deg: Sequence[float], *, scan_points: int = 200,
                     tol: float = 1e-9) -> dict:
     """Describing-function LCOs of the closed loop with freeplay in the transmission
-    (the spring k_αθ between shaft and fin replaced by k_eq(A), spec 02 §2.8): the
+    (the spring k_αθ between shaft and fin replaced by k_eq(A), docs/user-guide.md (Describing-function LCO)): the
     k_eq ∈ (0, k_αθ) where the loop is neutrally stable, found by a scan of the spectral
     abscissa and bisection to ``tol``·k_αθ. An LCO is stable when the loop is unstable
     just below k_eq (smaller amplitude grows) and stable just above. Amplitudes are of

@@ -1,4 +1,4 @@
-"""Effect of the q-method's tuning knobs on the closed-loop margins (spec 03 §3.4 item 6):
+"""Effect of the q-method's tuning knobs on the closed-loop margins (docs/user-guide.md: Closed-loop analyses):
 the design point q_cont over the aerodynamic points AP 1–6 and the robustness range
 q_dist. Each variant is the case file with overrides (the same validation), designed
 afresh and analysed with its full-order controller, so that reduction does not blur
@@ -26,7 +26,7 @@ class AeroPoint:
     q_printed: float     # [Pa] as printed in the source; ISA at (altitude, mach) is used
 
 
-# Spec 03 §3.4: the q_cont points of Model 1, all at U = 16.86 m/s.
+# The q_cont points (aerodynamic points AP 1–6) of Model 1, all at U = 16.86 m/s.
 MODEL1_AERO_POINTS = (
     AeroPoint("AP 1", 800.0, 0.0500, 161.1),
     AeroPoint("AP 2", -5000.0, 0.0470, 274.5),
@@ -78,8 +78,8 @@ def q_cont_study(path, q_range: Sequence[float],
 
 def q_dist_study(path, q_dists: Sequence[float], q_range: Sequence[float],
                  progress=None) -> list:
-    """The case designed for each q_dist [Pa]: W_q2's gains scale with q_dist (spec 03
-    §3.1: gain = q_dist·1.5·max|z_q|), W_q1 and everything else kept."""
+    """The case designed for each q_dist [Pa]: W_q2's gains scale with q_dist
+    (gain = q_dist·1.5·max|z_q|), W_q1 and everything else kept."""
     base = _q_case(path)
     if not q_dists or any(not (q > 0) for q in q_dists):
         raise InvalidInput(f"q_dist values {list(q_dists)}: need at least one, all > 0 Pa")
@@ -132,18 +132,23 @@ def run_q_study(path, *, q_dists: Sequence[float] = (), out=None, q_range=(-2000
     if out is not None:
         from ..report.plots import plot_q_study
 
+        from ..report import provenance
+
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
-        (out / "summary.json").write_text(json.dumps(summary, indent=2, allow_nan=False) + "\n")
+        origin = provenance.collect([path, base.model_path])
+        (out / "summary.json").write_text(json.dumps({**summary, "provenance": origin}, indent=2,
+                                                     allow_nan=False) + "\n")
         plot_q_study(summary, out / "q_study.png", title=f"Case {summary['case']}: "
                      "closed-loop limits vs q_cont and q_dist")
         lines = ["Each row is a fresh design (full-order controller) of the case with one "
                  "knob changed; limits are absolute q at the design airspeed by the μ-method "
                  "on the closed loop (q < 0: continuation).", "",
-                 "## Design point q_cont (aerodynamic points, spec 03 §3.4)", "",
+                 "## Design point q_cont (aerodynamic points)", "",
                  *study_table(summary["q_cont"], "label"), "",
                  f"## Robustness range q_dist (q_cont = {base.design.q:.1f} Pa)", "",
-                 *study_table(summary["q_dist"], "q_dist", "Pa")]
+                 *study_table(summary["q_dist"], "q_dist", "Pa"), "",
+                 *provenance.markdown(origin)]
         write_report(out, f"q_cont and q_dist study, case {summary['case']}", lines,
                      [("q_study.png", "Closed-loop instability limits")])
     return summary

@@ -24,9 +24,9 @@ __all__ = ["compute", "default_q_range", "loop_checks"]
 # search is the mathematical continuation (negative density), where a q-method
 # design's robustness range q_cont ± q_dist already reaches.
 SPAN_FACTOR = 20.0
-# Freeplay half-widths [deg] of the LCO study (spec 03 §3.4 item 5) and its q grid size.
+# Freeplay half-widths [deg] of the LCO study (docs/user-guide.md: Closed-loop analyses) and its q grid size.
 LCO_POINTS = 12
-# Step runs (spec 03 §3.4 item 4): 1° command steps at these q [Pa] (incompressible; a
+# Step runs (docs/user-guide.md: Closed-loop analyses): 1° command steps at these q [Pa] (incompressible; a
 # compressible case runs at its design q), and the freeplay run of the LCO check.
 STEP_T_END = 3.0
 LCO_SIM_FREEPLAY_DEG = 0.2
@@ -187,7 +187,7 @@ def compute(case: Case, controller: Controller, *, q_values: Sequence[float] = (
 
 def _simulations(case, controller, limits) -> dict:
     """Time simulations of the loop (ase::sim, exact path; discrete controller, torque
-    saturation, quantised sensor): a 1° step without freeplay (spec 04 §4.4 metrics)
+    saturation, quantised sensor): a 1° step without freeplay (docs/simulation.md metrics)
     and a 1° command pulse with 0.2° freeplay (LCO detection) at each q of STEP_Q that
     lies inside the stable range."""
     from ..simulation.simulate import simulate_case

@@ -1,7 +1,7 @@
-"""Flutter searches, sweeps and envelopes (spec 02 §2.2–2.5) on engine models.
+"""Flutter searches, sweeps and envelopes (docs/user-guide.md: Flutter methods) on engine models.
 
 Every function returns a dataclass whose ``to_dict()`` is the JSON contract of
-spec 06 §6.4. SI units: q [Pa], speed [m/s], density [kg/m^3], frequency [Hz].
+docs/user-guide.md (Command line). SI units: q [Pa], speed [m/s], density [kg/m^3], frequency [Hz].
 """
 from __future__ import annotations
 
@@ -12,6 +12,7 @@ from typing import Callable, Optional, Sequence
 import numpy as np
 
 from .. import _core
+from ..defaults import MAX_SCAN_POINTS
 from ..errors import InvalidInput
 from ..engine.model import FlightCondition, Model
 
@@ -223,8 +224,8 @@ def sweep(model: Model, *, vary: str, start: float, stop: float, points: int,
     ``start`` is refined by a root solve (not read off the grid)."""
     if vary not in VARIES:
         raise InvalidInput(f"vary = {vary!r}: must be one of {', '.join(VARIES)}")
-    if not (isinstance(points, int) and points >= 2):
-        raise InvalidInput(f"--points {points}: must be an integer >= 2")
+    if not (isinstance(points, int) and 2 <= points <= MAX_SCAN_POINTS):
+        raise InvalidInput(f"--points {points}: must be an integer in [2, {MAX_SCAN_POINTS}]")
     if not (math.isfinite(start) and math.isfinite(stop)) or stop <= start:
         raise InvalidInput(f"--start {start} --stop {stop}: need start < stop")
     cond = condition or model.flight()

@@ -1,4 +1,4 @@
-"""Describing-function LCO search for pitch freeplay (spec 02 §2.8).
+"""Describing-function LCO search for pitch freeplay (docs/user-guide.md: Describing-function LCO).
 
 Amplitudes are reported in degrees at the edge (``amplitude_deg`` = freeplay
 spring deflection α − θ, ``pitch_amplitude_deg`` = fin pitch); the engine works

@@ -1,4 +1,4 @@
-"""Match points and Mach-line flutter envelopes of compressible models (spec 02 §2.6).
+"""Match points and Mach-line flutter envelopes of compressible models (docs/user-guide.md: Match points).
 
 A match point is the ISA altitude at which the flutter dynamic pressure at
 ``U = M a(h)`` equals the atmosphere's; below it the fin flutters at that Mach. Both

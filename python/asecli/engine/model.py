@@ -49,6 +49,36 @@ class Model:
     def name(self) -> str:
         return self.data.name
 
+    def __repr__(self) -> str:
+        """A readable summary: regime and aerodynamics, flight point, structure (SI)."""
+        s, f, c = self.data.structure, self.data.flight, self.flight()
+        n = self.engine.state_space(c.speed, c.density).A.shape[0]
+        where = f"h = {f.altitude:g} m, M {f.mach:g}: " if f.by_altitude else ""
+        return "\n".join([
+            f"Model {self.name!r}: {self.regime}, {self.aero.description}; {n} states",
+            f"  flight point: {where}U = {c.speed:.4g} m/s, ρ = {c.density:.4g} kg/m³, "
+            f"q = {c.q:.4g} Pa",
+            f"  section: b = {s.b:g} m (semichord), span {s.span:g} m, EA a = {s.a:g} "
+            f"semichords ({50 * (1 + s.a):.3g} % chord), CG {s.x_cg:g} m aft of the EA",
+            f"  mass {s.mass:g} kg (plunging {s.plunge_mass:g} kg), I_α = {s.I_alpha:g} kg m² "
+            "about the EA",
+            f"  k_h = {s.k_h:g} N/m, k_α = {s.k_alpha:g} N m/rad, c_h = {s.c_h:g} N s/m, "
+            f"c_α = {s.c_alpha:g} N m s/rad",
+            *[f"  {describe_conversion(c)}" for c in self.converted_inputs()],
+            *([] if self.has_actuator else ["  no [actuator] table: fin-only analyses"]),
+            f"  file: {self.data.source}"])
+
+    @property
+    def has_actuator(self) -> bool:
+        """Whether the file has an [actuator] table (the ASE plant needs one)."""
+        return self.data.has_actuator
+
+    def converted_inputs(self) -> list:
+        """The values the loader derived from convenience keys (``f_h`` -> ``k_h``, ...)
+        as JSON-ready dicts ``{key, value, unit, from, input, input_unit}``."""
+        return [{"key": c.key, "value": c.value, "unit": c.unit, "from": c.source_key,
+                 "input": c.input, "input_unit": c.input_unit} for c in self.data.converted]
+
     @property
     def regime(self) -> str:
         return self.data.regime
@@ -99,7 +129,7 @@ class Model:
 
         ``altitude``/``mach`` use the ISA; ``speed``/``density`` are taken as given;
         ``q`` [Pa] changes only the density at the resulting airspeed (the δq
-        convention of spec 02 §2.1).
+        convention of docs/user-guide.md (Regimes and their validity)).
         """
         base = self.flight()
         if (altitude is None) != (mach is None):
@@ -140,6 +170,12 @@ class Model:
         return to_control(self.engine.dq_lft(speed, q0).P)
 
 
+def describe_conversion(c: dict) -> str:
+    """One line for a converted input of :meth:`Model.converted_inputs`."""
+    return (f"converted input: {c['key']} = {c['value']:.6g} {c['unit']} from {c['from']} = "
+            f"{c['input']:g} {c['input_unit']}")
+
+
 def _positive(name, value):
     if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
         raise InvalidInput(f"{name} = {value}: must be > 0")
@@ -151,7 +187,7 @@ def _non_negative(name, value):
 
 
 def load_model(path) -> Model:
-    """Load and validate a model TOML file (spec 06 §6.3).
+    """Load and validate a model TOML file (docs/model-format.md).
 
     Raises
     ------

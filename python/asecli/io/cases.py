@@ -1,7 +1,7 @@
-"""Case files: the case studies of spec 05 as validated TOML (spec 06 §6.3).
+"""Case files: the case studies as validated TOML (docs/case-format.md).
 
 A case names a model file, its design point (q_cont), the flutter-suppression method,
-the controller type and every weight of spec 03 §3.1. Case files use engineering units
+the controller type and every weight of docs/user-guide.md (Weights, generalised plant and cases). Case files use engineering units
 with the unit in the key name (``g_deg``, ``omega_hz``, ``omega_rad_s``, ...); the
 loader converts them to SI once, so no value is ever read in the wrong unit. Every key
 is checked; an error names the file, the key and what is allowed.
@@ -23,6 +23,7 @@ Layout (``data/cases/case01.toml`` is a complete example)::
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from pathlib import Path
 from typing import Mapping, Optional
@@ -79,7 +80,7 @@ _ALL_UNITS = sorted({u for q in (_ANGLE, _PER_ANGLE, _FORCE, _MOMENT, _PER_TORQU
 
 @dataclasses.dataclass(frozen=True)
 class _WeightDecl:
-    shape: str                # "constant", "low-pass" or "high-pass" (spec 03 §3.1)
+    shape: str                # "constant", "low-pass" or "high-pass" (docs/user-guide.md: Weights, generalised plant and cases)
     gains: tuple              # ((key stem, _Quantity), ...), one per channel
     channels: tuple           # plant weight names, one per channel
     role: str                 # for messages
@@ -115,6 +116,141 @@ _METHOD_WEIGHTS = {"q": ("W_q1", "W_q2"), "g": ("W_c1", "W_c2"), "gq": ("W_c1", 
 _COMMON_WEIGHTS = ("W_cmd", "W_n", "W_F", "W_M", "W_act", "W_per", "W_s1", "W_s2")
 
 
+@dataclasses.dataclass(frozen=True)
+class CaseKey:
+    """One key of the case-file schema: ``spellings`` are the accepted key names (one
+    per unit for a quantity whose unit is part of the name)."""
+
+    table: str          # "" for the top level, "design", "weights.W_cmd", ...
+    spellings: tuple
+    type: str           # "number", "integer", "string", "boolean", "list of 2 numbers"
+    unit: str
+    range: str
+    requirement: str
+    description: str
+
+
+def _spell(stem, quantity):
+    return tuple(f"{stem}_{u}" for u in quantity.units)
+
+
+def _weight_keys(name, decl):
+    """The keys of one [weights.NAME] table, from its declaration in :data:`WEIGHTS`."""
+    t = f"weights.{name}"
+    keys = [CaseKey(t, _spell(stem, q), "number", "the unit in the key name", "> 0",
+                    "required", f"{decl.shape} gain ({decl.role})" + (
+                        "" if len(decl.gains) == 1 else f", {stem[2:]} channel"))
+            for stem, q in decl.gains]
+    if decl.shape == "constant":
+        return keys
+    side = "< 1" if decl.shape == "low-pass" else "> 1"
+    keys += [
+        CaseKey(t, _spell("omega", _FREQUENCY), "number", "Hz or rad/s", "> 0",
+                "one of omega, corners or g_10hz", "corner frequency, with kappa"),
+        CaseKey(t, ("kappa",), "number", "-", side, "with omega or g_10hz",
+                "high-frequency gain over the DC gain"),
+        CaseKey(t, _spell("corners", _FREQUENCY), "list of 2 numbers", "Hz or rad/s",
+                "> 0, first < second", "one of omega, corners or g_10hz",
+                "the two corner frequencies; kappa follows from their ratio")]
+    stem, q = decl.gains[0]
+    if stem == "g" and len(decl.gains) == 1:
+        keys.append(CaseKey(t, _spell("g_10hz", q), "number", "the gain's unit",
+                            "between g and g kappa", "one of omega, corners or g_10hz",
+                            "gain at 10 Hz; with kappa it fixes the corner"))
+    return keys
+
+
+# The one case-file schema: the loader refuses any key it does not declare (with a
+# suggestion), and docs/case-format.md is generated from it.
+CASE_SCHEMA = (
+    CaseKey("", ("schema",), "integer", "-", f"= {SCHEMA_VERSION}", "required",
+            "Case-file format version."),
+    CaseKey("case", ("number",), "integer", "-", "in 1..13", "optional",
+            "Number of a bundled case study; omitted for a case of your own."),
+    CaseKey("case", ("title",), "string", "-", "any text", "required", "Title in reports."),
+    CaseKey("case", ("variant",), "string", "-", "any text", "optional (default empty)",
+            "Short variant label."),
+    CaseKey("case", ("notes",), "string", "-", "any text", "optional (default empty)",
+            "Free notes, reported."),
+    CaseKey("model", ("file",), "string", "path", "an existing model file with [actuator]",
+            "required", "Model file, relative to the case file; the ASE plant needs its "
+            "[actuator] table."),
+    CaseKey("aero", ("indicial",), "string", "-", "as the model file's [aero] indicial",
+            "optional", "Overrides the model's [aero] indicial."),
+    CaseKey("aero", ("fit",), "string", "-", "exact | reduced", "optional",
+            "Overrides the model's [aero] fit."),
+    CaseKey("aero", ("fit_terms",), "integer", "-", ">= 1", "optional",
+            "Overrides the model's [aero] fit_terms."),
+    CaseKey("aero", ("corrected_m4",), "boolean", "-", "true | false", "optional",
+            "Overrides the model's [aero] corrected_m4."),
+    CaseKey("design", _spell("altitude", _LENGTH), "number", "m or km",
+            "within the ISA table", "required",
+            "ISA altitude of the design point q_cont (replaces the model's flight point)."),
+    CaseKey("design", ("mach",), "number", "-", "> 0", "required",
+            "Mach number of the design point."),
+    CaseKey("design", ("label",), "string", "-", "any text", "optional", "Label in reports."),
+    CaseKey("design", _spell("q_source", _PRESSURE), "number", "Pa", "> 0", "optional",
+            "Dynamic pressure printed in the source; reported beside the ISA value, not used."),
+    CaseKey("method", ("name",), "string", "-", " | ".join(COMBINATIONS), "required",
+            "Flutter-suppression method: q (dynamic-pressure uncertainty), g / gq (pitch "
+            "damping uncertainty), gk (g plus pitch-stiffness uncertainty)."),
+    CaseKey("method", _spell("q_dist", _PRESSURE), "number", "Pa", "> 0",
+            "required by the q-method", "Dynamic-pressure range covered by the δq channel."),
+    CaseKey("method", _spell("delta_c", _DAMPING), "number", "N m s/rad", "> 0",
+            "required by the g, gq and gk methods", "Pitch-damping uncertainty δc."),
+    CaseKey("method", ("stiffness_fraction",), "number", "-", "in (0, 1)",
+            "required by the gk-method",
+            "Pitch-stiffness uncertainty as a fraction of k_αθ (the model's k_alpha)."),
+    CaseKey("synthesis", ("type",), "string", "-", " | ".join(SYNTHESIS_TYPES), "required",
+            "Controller synthesis: H∞, H2 or D-K μ (gk only with hinf)."),
+    CaseKey("synthesis", ("reduced_order",), "integer", "-", ">= 1", "required",
+            "Order of the reduced controller."),
+    CaseKey("synthesis", ("reduction",), "string", "-", " | ".join(REDUCTIONS),
+            "optional (default balanced)", "Controller-reduction method."),
+    CaseKey("synthesis", ("gamma_backoff",), "number", "-", "in [0, 1]",
+            "optional (default 0), hinf only",
+            "Fraction by which γ is backed off from the optimum."),
+    CaseKey("reference", _spell("omega", _FREQUENCY), "number", "Hz or rad/s", "> 0",
+            "required", "Natural frequency of W_model, the desired command response."),
+    CaseKey("reference", ("zeta",), "number", "-", "> 0", "required", "Damping ratio of W_model."),
+) + tuple(k for name, decl in WEIGHTS.items() for k in _weight_keys(name, decl))
+
+
+@functools.lru_cache(maxsize=1)
+def _schema_tables() -> dict:
+    """{table: set of accepted key names} of :data:`CASE_SCHEMA`; a table's sub-tables
+    count as its keys ("weights" at the top level, "W_cmd" in [weights])."""
+    tables: dict = {}
+    for k in CASE_SCHEMA:
+        tables.setdefault(k.table, set()).update(k.spellings)
+        *parents, leaf = k.table.split(".")
+        for i in range(len(parents) + 1):
+            parent = ".".join(parents[:i])
+            child = (parents + [leaf])[i]
+            tables.setdefault(parent, set()).add(child)
+    return tables
+
+
+def _unknown_key_message(where: str, key: str) -> Optional[str]:
+    """The schema's diagnosis of ``key`` in table ``where``: where it belongs, or the
+    declared key (or table) it is a misspelling of; None if the schema has nothing to
+    say."""
+    tables = _schema_tables()
+    if key in tables.get(where, ()):
+        return None
+    here = f"[{where}]" if where else "the top level"
+    homes = sorted(t for t, keys in tables.items() if key in keys and t)
+    if homes:
+        shown = ", ".join(f"[{t}]" for t in homes[:3]) + (", ..." if len(homes) > 3 else "")
+        return f"key '{key}' belongs in {shown}, not {here}"
+    near = _core.closest_match(key, sorted(tables.get(where, ())))
+    if not near:
+        return None
+    if where == "" and near in tables:
+        return f"unknown table [{key}] (did you mean [{near}]?)"
+    return f"unknown key '{key}' in {here} (did you mean '{near}'?)"
+
+
 class _Table:
     """One TOML table being validated: typed reads that remember what was read, so
     that :meth:`done` can refuse every key nobody asked for."""
@@ -139,9 +275,12 @@ class _Table:
         return _Table(self.file, self.key(key), self._get(key, True))
 
     def _get(self, key, required):
+        if key not in _schema_tables().get(self.where, ()):
+            raise RuntimeError(f"case loader reads [{self.where}] {key}, which "
+                               "CASE_SCHEMA does not declare")
         if key not in self.data:
             if required:
-                self.fail(f"{self.key(key)} is missing")
+                self.missing(f"{self.key(key)} is missing")
             return None
         self.read.add(key)
         return self.data[key]
@@ -213,7 +352,7 @@ class _Table:
                       f"{', '.join(self.key(k) for k in found)}")
         if not found:
             if required:
-                self.fail(f"{self.key(stem + '_*')} is missing ({what}: one of {allowed})")
+                self.missing(f"{self.key(stem + '_*')} is missing ({what}: one of {allowed})")
             return None
         k = found[0]
         self.read.add(k)
@@ -225,8 +364,22 @@ class _Table:
             return tuple(factor * self._check_number(k, x, None, None, True, None) for x in v)
         return factor * self._check_number(k, v, None, None, positive, None)
 
+    def missing(self, message):
+        """Fail for a missing key, naming a misspelt or misplaced key first: that is
+        usually why the key is missing."""
+        self.refuse_undeclared()
+        self.fail(message)
+
+    def refuse_undeclared(self):
+        """Fail on the first key the schema diagnoses (misplaced or misspelt)."""
+        for k in sorted(self.data):
+            message = _unknown_key_message(self.where, k)
+            if message:
+                self.fail(message)
+
     def done(self, allowed_hint=""):
         unknown = sorted(set(self.data) - self.read)
+        self.refuse_undeclared()
         if unknown:
             hint = f"; allowed here: {allowed_hint}" if allowed_hint else ""
             self.fail(f"unknown key(s) {', '.join(self.key(k) for k in unknown)}{hint}")
@@ -285,8 +438,25 @@ class Case:
     weights: dict
     gamma_backoff: float = 0.0
 
+    def __repr__(self) -> str:
+        """A readable summary: what is designed, where, and from which files."""
+        d = self.design
+        label = f"Case {self.number}" if self.number is not None else f"Case {self.path.stem!r}"
+        knobs = ", ".join(f"{k} = {v:g}{u}" for k, v, u in (
+            ("q_dist", self.q_dist, " Pa"), ("δ_c", self.delta_c, " N m s/rad"),
+            ("stiffness fraction", self.stiffness_fraction, "")) if v is not None)
+        return "\n".join([
+            f"{label}: {self.title}",
+            f"  {self.synthesis} synthesis, {self.method}-method"
+            + (f" ({knobs})" if knobs else "")
+            + f"; reduced to {self.reduced_order} states ({self.reduction})",
+            f"  design point {d.label + ': ' if d.label else ''}h = {d.altitude:g} m, "
+            f"M {d.mach:g}, U = {d.speed:.4g} m/s, q = {d.q:.4g} Pa",
+            f"  model {self.model.name!r} ({self.model.regime}) from {self.model_path}",
+            f"  file: {self.path}"])
+
     def plant(self) -> GeneralisedPlant:
-        """The generalised plant of spec 03 §3.2 at the design point."""
+        """The generalised plant of docs/user-guide.md (Weights, generalised plant and cases) at the design point."""
         return generalised_plant(self.model, self.design.speed, self.design.q, self.method,
                                  self.weights)
 
@@ -425,6 +595,9 @@ def _build(path: Path, raw) -> Case:
         base = load_model(model_path)
     except InvalidInput as e:
         raise InvalidInput(f"{path}: model.file: {e}") from None
+    if not base.has_actuator:
+        mt.fail(f"model.file: {model_path} has no [actuator] table; the ASE plant of a case "
+                "needs one (the model file works for fin-only analyses)")
 
     data = _core.ModelData(base.data)
     if top.has("aero"):
@@ -449,7 +622,7 @@ def _build(path: Path, raw) -> Case:
     syn = top.table("synthesis")
     kind = syn.text("type", SYNTHESIS_TYPES)
     if kind not in COMBINATIONS[method]:
-        syn.fail(f"synthesis.type = {kind!r} with method.name = {method!r}: the spec defines "
+        syn.fail(f"synthesis.type = {kind!r} with method.name = {method!r}: asecli defines "
                  f"the {method}-method only with {', '.join(COMBINATIONS[method])}")
     reduced_order = syn.integer("reduced_order", 1)
     reduction = syn.text("reduction", REDUCTIONS, required=False) or "balanced"
@@ -469,8 +642,10 @@ def _build(path: Path, raw) -> Case:
     need = _COMMON_WEIGHTS + _METHOD_WEIGHTS[method]
     for name in wt:
         if name not in WEIGHTS:
-            top.fail(f"weights.{name}: unknown weight; known: {', '.join(WEIGHTS)} "
-                     "(W_model is set in [reference])")
+            near = _core.closest_match(name, list(WEIGHTS))
+            hint = (f"did you mean '{near}'?" if near else
+                    f"known: {', '.join(WEIGHTS)}; W_model is set in [reference]")
+            top.fail(f"weights.{name}: unknown weight ({hint})")
         if name not in need:
             top.fail(f"weights.{name}: not used by the {method}-method, which takes "
                      f"{', '.join(need)}")
@@ -540,7 +715,7 @@ def _weight(t: _Table, name: str, scale: float) -> dict:
         return {ch: wf.constant(g, name=ch, inputs=WIRING[ch][0], outputs=WIRING[ch][1])
                 for ch, g in zip(decl.channels, gains)}
 
-    # The two-gain form (spec 03 §3.1) is spelt with the gain's own unit: g_10hz_N.
+    # The two-gain form (docs/user-guide.md: Weights, generalised plant and cases) is spelt with the gain's own unit: g_10hz_N.
     two_gain = decl.gains[0][1] if decl.gains[0][0] == "g" and len(decl.gains) == 1 else None
     forms = {"omega": bool(t.unit_keys("omega")), "corners": bool(t.unit_keys("corners")),
              "g_10hz": two_gain is not None and bool(t.unit_keys("g_10hz"))}

@@ -1,4 +1,4 @@
-"""Controller files (spec 06 §6.5): matrices, sample time, signal names, units and
+"""Controller files (docs/user-guide.md: JSON): matrices, sample time, signal names, units and
 provenance, continuous and Tustin-discretised.
 
 The file is plain JSON (``"format": "asecli-controller"``). Floats are written with
@@ -49,6 +49,17 @@ class Controller:
     @property
     def name(self) -> str:
         return self.continuous.name
+
+    def __repr__(self) -> str:
+        """A readable summary: order, signals with units, sampling."""
+        def signals(names, units):
+            return ", ".join(f"{s} [{units[s]}]" for s in names)
+
+        return "\n".join([
+            f"Controller {self.name!r}: {self.order} state{'' if self.order == 1 else 's'}",
+            f"  inputs: {signals(self.inputs, self.input_units)}",
+            f"  outputs: {signals(self.outputs, self.output_units)}",
+            f"  discrete: Tustin at {self.sample_rate_hz:g} Hz"])
 
     @property
     def inputs(self) -> list:

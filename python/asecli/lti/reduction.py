@@ -1,4 +1,4 @@
-"""Controller order reduction (spec 03 §3.3).
+"""Controller order reduction (docs/user-guide.md: Controller design).
 
 Three methods on the stable part of a controller: balanced truncation (SLICOT
 AB09AD), singular-perturbation approximation / residualisation, and optimal

@@ -1,4 +1,4 @@
-"""Robust flutter margins under structured real uncertainty (spec 02 §2.4).
+"""Robust flutter margins under structured real uncertainty (docs/user-guide.md: Robust flutter margins).
 
 The uncertain plant P̃ pulls out, besides the δq channel of the engine's LFT (scaled:
 q̄ = q0 + W_q δ̃q), one real scalar per uncertain parameter:
@@ -23,6 +23,7 @@ from typing import Optional
 import numpy as np
 
 from .. import _core
+from ..defaults import MAX_SCAN_POINTS
 from ..errors import InvalidInput, NumericalError
 from ..engine.model import Model
 from ..lti.convert import to_control
@@ -313,7 +314,7 @@ def robust_flutter(model: Model, *, stiffness=0.0, damping=0.0,
                    progress=None) -> RobustFlutter:
     """Robust flutter pressure of the AE model (or of the ASE loop with ``controller``)
     for multiplicative stiffness (±``stiffness``) and additive damping (±``damping`` of
-    nominal) uncertainty on plunge and pitch (spec 02 §2.4); each weight a fraction or
+    nominal) uncertainty on plunge and pitch (docs/user-guide.md: Robust flutter margins); each weight a fraction or
     a stable SISO transfer function (frequency-dependent).
 
     The δq ball is one-sided, q ∈ [q0, q0 + 2W] (centre q0 + W), so the reported point
@@ -331,8 +332,9 @@ def robust_flutter(model: Model, *, stiffness=0.0, damping=0.0,
                     controller=controller)     # validates before any search
     q_nom, f_nom = _nominal(model, U, q0, controller, q_hi)
     w_nom = 2 * np.pi * f_nom
-    if not (isinstance(grid_points, int) and grid_points >= 10):
-        raise InvalidInput(f"grid_points = {grid_points!r}: need an integer >= 10")
+    if not (isinstance(grid_points, int) and 10 <= grid_points <= MAX_SCAN_POINTS):
+        raise InvalidInput(f"grid_points = {grid_points!r}: need an integer in "
+                           f"[10, {MAX_SCAN_POINTS}]")
     omegas = np.linspace(GRID_SPAN[0] * w_nom, GRID_SPAN[1] * w_nom, grid_points)
     notes = []
 

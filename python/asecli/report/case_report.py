@@ -16,8 +16,12 @@ def write_case_report(out: Path, case, summary: dict, analysis: dict, sim: dict,
     from ..io.controller import load_controller
     from .loop_report import figures, sections
 
+    from . import provenance
+
     out.mkdir(parents=True, exist_ok=True)
-    (out / "case_summary.json").write_text(json.dumps(summary, indent=2, allow_nan=False) + "\n")
+    origin = provenance.collect([case.path, case.model_path])
+    (out / "case_summary.json").write_text(json.dumps({**summary, "provenance": origin}, indent=2,
+                                                      allow_nan=False) + "\n")
     full = Path(controller_path).with_name("K.json")
     for f in (full, Path(controller_path)):
         shutil.copyfile(f, out / f.name)
@@ -35,7 +39,7 @@ def write_case_report(out: Path, case, summary: dict, analysis: dict, sim: dict,
         from ..closedloop.q_study import study_table
 
         q = summary["q_study"]
-        lines += ["", "## q_cont and q_dist (spec 03 §3.4 item 6)", "",
+        lines += ["", "## q_cont and q_dist", "",
                   "Each row is a fresh full-order design with one knob changed.", ""]
         if q["q_cont"]:
             lines += [*study_table(q["q_cont"], "label"), ""]
@@ -48,6 +52,7 @@ def write_case_report(out: Path, case, summary: dict, analysis: dict, sim: dict,
     if "reference" in summary:
         lines += ["", "## Comparison with reference values", "",
                   *reference_rows(summary["reference"])]
+    lines += ["", *provenance.markdown(origin)]
     write_report(out, f"Case {summary['case']}: {case.title}", lines, figs)
 
 
@@ -95,7 +100,7 @@ _STEP_HEAD = ["| q [Pa] | sensor | δ [deg] | t_r5% [s] | t_s [s] | M_p [%] | e_
 
 
 def _simulation_lines(sim: dict) -> list:
-    lines = ["## Time simulations (spec 04 §4.5; exact path, discrete controller, saturation)",
+    lines = ["## Time simulations (exact path, discrete controller, saturation)",
              "", "1° command steps; 'quantised' is the encoder with ±1 LSB seeded noise.", "",
              *_STEP_HEAD, *(_step_row(r) for r in sim["steps"])]
     if sim["skipped_step_q"]:
@@ -120,12 +125,12 @@ def _simulation_lines(sim: dict) -> list:
 
 
 def _flight_lines(fp: dict) -> list:
-    """Tables of the compressible cases' runs at other flight points (spec 05)."""
+    """Tables of the compressible cases' runs at other flight points."""
     def where(r):
         return (f"| {r['mach']:g} | {r['altitude'] / 1000:g} | {r['q']:.0f} | {r['speed']:.1f} | "
                 f"{r['linear_stable']} |")
 
-    lines = ["", "### Other flight points (spec 05; plant rebuilt at each Mach and altitude)", "",
+    lines = ["", "### Other flight points (plant rebuilt at each Mach and altitude)", "",
              "1° steps with the quantised sensor:", "",
              "| M | h [km] | q [Pa] | U [m/s] | linear loop stable | t_r5% [s] | t_s [s] | "
              "M_p [%] | e_ss [deg] | oscillation |", "|---|---|---|---|---|---|---|---|---|---|"]

@@ -34,12 +34,17 @@ def analyze(case: Case, controller: Controller, out: Optional[Path] = None, *,
 
 def render(out: Path, case: Case, controller: Controller, result: dict) -> None:
     """Write ``summary.json``, the figures and the report of a :func:`compute` result."""
+    from . import provenance
+
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     s = result["summary"]
-    (out / "summary.json").write_text(json.dumps(s, indent=2, allow_nan=False) + "\n")
+    origin = provenance.collect([case.path, case.model_path])
+    (out / "summary.json").write_text(json.dumps({**s, "provenance": origin}, indent=2,
+                                                 allow_nan=False) + "\n")
     write_report(out, f"Closed-loop analysis, case {s['case']}",
-                 sections(case, controller, s), figures(out, result))
+                 [*sections(case, controller, s), "", *provenance.markdown(origin)],
+                 figures(out, result))
 
 
 def _limits_view(s):

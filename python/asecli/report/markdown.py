@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import html
 from pathlib import Path
-from typing import Iterable, Sequence, Tuple
+from typing import Iterable, Optional, Sequence, Tuple
 
 __all__ = ["write_report", "markdown_to_html", "cell"]
 
@@ -18,18 +18,36 @@ def cell(x, spec=".1f") -> str:
 
 
 def write_report(out: Path, title: str, lines: Sequence[str],
-                 figures: Iterable[Tuple[str, str]] = ()) -> None:
+                 figures: Iterable[Tuple[str, str]] = (), *,
+                 gallery_at: Optional[int] = None) -> None:
     """Write ``out/report.md`` and ``out/report.html``: a title, the Markdown ``lines``
-    and a figure section of (file, caption) pairs."""
-    md = [f"# {title}", "", *lines]
+    and a figure gallery of (file, caption) pairs, each figure numbered and captioned.
+
+    The gallery goes before ``lines[gallery_at]``; by default after the first table of
+    ``lines`` (the summary: summary first, figures next, details after), or after the
+    lines if they hold no table."""
+    lines = list(lines)
     figures = list(figures)
+    at = _after_first_table(lines) if gallery_at is None else gallery_at
+    gallery = []
     if figures:
-        md += ["", "## Figures", ""]
-        for path, caption in figures:
-            md += [f"![{caption}]({path})", ""]
+        gallery = ["", "## Figures", ""]
+        for k, (path, caption) in enumerate(figures, 1):
+            gallery += [f"![{caption}]({path})", "", f"*Figure {k}.* {caption}", ""]
+    md = [f"# {title}", "", *lines[:at], *gallery, *lines[at:]]
     text = "\n".join(md)
     (out / "report.md").write_text(text)
     (out / "report.html").write_text(markdown_to_html(text, title))
+
+
+def _after_first_table(lines) -> int:
+    start = next((i for i, x in enumerate(lines) if x.lstrip().startswith("|")), None)
+    if start is None:
+        return len(lines)
+    end = start
+    while end < len(lines) and lines[end].lstrip().startswith("|"):
+        end += 1
+    return end
 
 
 def markdown_to_html(text: str, title: str) -> str:

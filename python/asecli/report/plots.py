@@ -25,8 +25,23 @@ def _save(plt, fig, path, suptitle=None):
     if suptitle:
         fig.suptitle(suptitle)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    # "tight" grows the canvas to hold a legend placed beside the axes (see _legend).
+    fig.savefig(path, dpi=120, bbox_inches="tight")
     plt.close(fig)
+
+
+def _legend(fig, *axes, fontsize=8):
+    """One legend of the labelled artists of ``axes`` (each label once), beside the
+    figure's right edge so that it never covers data."""
+    handles, labels = [], []
+    for ax in axes:
+        for h, lab in zip(*ax.get_legend_handles_labels()):
+            if lab not in labels:
+                handles.append(h)
+                labels.append(lab)
+    if labels:
+        fig.legend(handles, labels, loc="upper left", bbox_to_anchor=(1.0, 0.95),
+                   fontsize=fontsize)
 
 
 def plot_sweep(result, path, title=None):
@@ -54,7 +69,7 @@ def plot_sweep(result, path, title=None):
     ax_r.set(xlabel="real part [1/s]", ylabel="imaginary part / 2π [Hz]", title="root locus")
     for ax in (ax_z, ax_f, ax_r):
         ax.grid(True, alpha=0.3)
-    ax_z.legend(fontsize=8)
+    _legend(fig, ax_z, ax_f)
     _save(plt, fig, path, suptitle=title or f"{result.model}: p-method sweep in {result.vary}")
 
 
@@ -76,7 +91,7 @@ def plot_envelope(result, path, mach_lines=(0.3,), title=None):
     ax.set(xlabel="airspeed U [m/s]", ylabel="altitude [km]",
            title=title or f"{result.model}: flutter envelope ({result.regime})")
     ax.grid(True, alpha=0.3)
-    ax.legend()
+    _legend(fig, ax)
     _save(plt, fig, path)
 
 
@@ -87,6 +102,9 @@ def plot_mach_envelope(result, path, title=None):
 
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(7.5, 5.5))
+    from ..engine.matchpoint import LINE_SPEED_RANGE
+
+    a0 = _core.isa(0.0).speed_of_sound  # the searched speeds scale with M a(0)
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     alts = [p["altitude"] for ln in result.lines for p in ln["points"]]
     hh = np.linspace(min(alts), max(alts), 100) if alts else np.zeros(0)
@@ -96,9 +114,12 @@ def plot_mach_envelope(result, path, title=None):
         U = np.array([p["speed"] for p in ln["points"]])
         if len(h):
             ax.plot(U, h / 1000, "-", color=c, label=f"flutter, aero at M {ln['mach']:g}")
+        # With no flutter line of its own, the flight line has no match point; another
+        # Mach's flutter line crossing it is not flutter at this Mach (other aero).
+        quiet = (f": no flutter with aero at M {ln['mach']:g} for U <= "
+                 f"{LINE_SPEED_RANGE[1] * ln['mach'] * a0:.0f} m/s")
         ax.plot([ln["mach"] * _core.isa(x).speed_of_sound for x in hh], hh / 1000, "--",
-                color=c, lw=0.9,
-                label=f"U = {ln['mach']:g} a(h)" + ("" if len(h) else " (no flutter)"))
+                color=c, lw=0.9, label=f"U = {ln['mach']:g} a(h)" + ("" if len(h) else quiet))
         mp = ln["match"]
         if mp["altitude"] is not None:
             ax.plot(mp["speed"], mp["altitude"] / 1000, "*", color=c, ms=13, mec="k",
@@ -107,7 +128,7 @@ def plot_mach_envelope(result, path, title=None):
     ax.set(xlabel="airspeed U [m/s]", ylabel="altitude [km]",
            title=title or f"{result.model}: flutter envelope and match points")
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=7, loc="best")
+    _legend(fig, ax, fontsize=7)
     _save(plt, fig, path)
 
 
@@ -140,7 +161,7 @@ def plot_keq_scan(scan, k_alpha, path, title=None):
     ax_f.set(xlabel="k_eq / k_αθ [-]", ylabel="frequency [Hz]")
     for ax in (ax_z, ax_f):
         ax.grid(True, alpha=0.3)
-    ax_z.legend(fontsize=8)
+    _legend(fig, ax_z)
     _save(plt, fig, path,
           suptitle=title or "describing function: modes vs equivalent pitch stiffness")
 
@@ -160,7 +181,7 @@ def plot_lco_curves(curves, path, title=None):
     ax.set(xlabel="dynamic pressure q [Pa]", ylabel="LCO amplitude α − θ [deg]",
            title=title or "describing-function LCO amplitude vs q", yscale="log")
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
+    _legend(fig, ax)
     _save(plt, fig, path)
 
 
@@ -171,7 +192,7 @@ def plot_root_locus(sweep, q_values, path, limits=None, title=None):
     plt = _pyplot()
     fig, (ax_r, ax_z) = plt.subplots(1, 2, figsize=(12, 4.8))
     q = np.asarray(q_values)
-    left, unnamed = 0.0, False
+    left, unnamed, dots = 0.0, False, None
     for m in sweep.modes:
         ev = np.asarray(m.eigenvalues)
         if np.all(ev.imag <= 0):
@@ -181,7 +202,8 @@ def plot_root_locus(sweep, q_values, path, limits=None, title=None):
             label, unnamed = ("other modes" if not unnamed else None), True
         ax_z.plot(q, -ev.real / np.maximum(np.abs(ev), 1e-300), label=label,
                   color="0.6" if m.label == "other" else None, lw=0.8 if m.label == "other" else 1.5)
-        ax_r.scatter(ev.real, ev.imag / (2 * np.pi), c=q, s=3, cmap="viridis")
+        dots = ax_r.scatter(ev.real, ev.imag / (2 * np.pi), c=q, s=3, cmap="viridis",
+                            vmin=q.min(), vmax=q.max())
         left = min(left, float(ev.real.min()))
     for lim, name in ((getattr(limits, "upper", None), "upper"),
                       (getattr(limits, "lower", None), "lower")):
@@ -190,11 +212,13 @@ def plot_root_locus(sweep, q_values, path, limits=None, title=None):
     ax_r.axvline(0.0, color="k", lw=0.8)
     ax_r.set(xlabel="real part [1/s]", ylabel="imaginary part / 2π [Hz]",
              title="root locus, oscillatory modes (colour: q)", xlim=(max(left, -300.0), None))
+    if dots is not None:
+        fig.colorbar(dots, ax=ax_r, label=_AXIS["q"])
     ax_z.axhline(0.0, color="k", lw=0.8)
     ax_z.set(xlabel=_AXIS["q"], ylabel="damping ratio ζ [-]", ylim=(-0.3, 1.05))
     for ax in (ax_r, ax_z):
         ax.grid(True, alpha=0.3)
-    ax_z.legend(fontsize=8)
+    _legend(fig, ax_z)
     _save(plt, fig, path, suptitle=title)
 
 
@@ -216,7 +240,7 @@ def plot_command_responses(responses, path, title=None):
     ax_p.set(xlabel="frequency [Hz]", ylabel="phase [deg]", ylim=(-360, 90))
     for ax in (ax_m, ax_p):
         ax.grid(True, which="both", alpha=0.3)
-    ax_m.legend(fontsize=8)
+    _legend(fig, ax_m)
     _save(plt, fig, path, suptitle=title)
 
 
@@ -236,7 +260,7 @@ def plot_loop_envelope(env, path, title=None):
                     label=f"closed loop: becomes {kind} (increasing U)")
     ax.set(xlabel="airspeed U [m/s]", ylabel="altitude [km]", title=title)
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
+    _legend(fig, ax)
     _save(plt, fig, path)
 
 
@@ -258,7 +282,7 @@ def plot_q_study(summary, path, title=None):
         ax.axhline(0.0, color="k", lw=0.8)
         ax.set(xlabel=xlabel, ylabel="instability q [Pa]")
         ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8)
+    _legend(fig, *axes[0])
     _save(plt, fig, path, suptitle=title)
 
 
@@ -280,9 +304,7 @@ def plot_loop_mach_lines(lines, path, title=None):
                     label=f"M {ln['mach']:g}: closed loop becomes {b['becomes']} (descending)")
     ax.set(xlabel="dynamic pressure q [kPa]", ylabel="altitude [km]", title=title)
     ax.grid(True, alpha=0.3)
-    handles, labels = ax.get_legend_handles_labels()
-    uniq = dict(zip(labels, handles))
-    ax.legend(uniq.values(), uniq.keys(), fontsize=7)
+    _legend(fig, ax, fontsize=7)
     _save(plt, fig, path)
 
 
@@ -323,8 +345,7 @@ def plot_simulation(result, path, title=None):
              title="last 25 % of the run (Hann window)")
     for ax in axes.ravel():
         ax.grid(True, alpha=0.3)
-    for ax in (ax_a, ax_g):
-        ax.legend(fontsize=8)
+    _legend(fig, ax_a, ax_g)
     status = "" if result.completed else " — PARTIAL (integration failed)"
     _save(plt, fig, path, suptitle=(title or f"{result.model}: {result.loop} simulation at "
                                    f"q = {result.q:.1f} Pa, δ = {result.freeplay_deg:g}°")
@@ -355,7 +376,7 @@ def plot_lco_sweep(sweep, path, title=None):
     ax.set(xlabel="dynamic pressure q [Pa]", ylabel="LCO amplitude α − θ [deg]",
            yscale="log", title=title or f"{sweep.model}: LCO amplitude, simulation vs DF")
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7)
+    _legend(fig, ax, fontsize=7)
     _save(plt, fig, path)
 
 
@@ -377,7 +398,7 @@ def plot_step_runs(runs, path, title=None):
                 cmd_drawn = True
         ax.set(xlabel="time [s]", ylabel="fin pitch α [deg]", title=f"q = {q:.0f} Pa")
         ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=7)
+    _legend(fig, *axes[0], fontsize=7)
     _save(plt, fig, path, suptitle=title)
 
 
@@ -400,7 +421,7 @@ def plot_envelope_overlay(open_loop, loops, path, title=None):
     ax.set(xlabel=_AXIS["speed"], ylabel="altitude [km]",
            title=title or "first instability with increasing airspeed")
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=7)
+    _legend(fig, ax, fontsize=7)
     _save(plt, fig, path)
 
 
@@ -428,5 +449,5 @@ def plot_mach_line_overlay(loops, path, title=None):
     ax.set(xlabel="Mach number [-]", ylabel="instability altitude [km]",
            title=title or "closed-loop instability altitude per Mach (descending)")
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=7)
+    _legend(fig, ax, fontsize=7)
     _save(plt, fig, path)

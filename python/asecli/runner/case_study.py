@@ -1,6 +1,6 @@
-"""``asecli case N``: one case study end to end (spec 05): the controller synthesised with
+"""``asecli case N``: one case study end to end: the controller synthesised with
 the case's settings and reduced, the standard closed-loop analyses of the reduced
-controller (spec 03 §3.4), the typical simulations (spec 04 §4.5) and, for the
+controller (docs/user-guide.md: Closed-loop analyses), the typical simulations (docs/simulation.md) and, for the
 q-method H∞/H2 cases of Model 1, the q_cont/q_dist study.
 
 Each stage's result is cached on disk (:mod:`asecli.runner.cache`) under a key made of its
@@ -22,7 +22,7 @@ from typing import Callable, Optional
 from ..runner.cache import StageCache, file_digest
 from ..errors import InvalidInput
 from ..lti.abscissa import spectral_abscissa
-from ..defaults import FREEPLAYS_DEG, STEP_Q
+from ..defaults import FREEPLAYS_DEG, MAX_JOBS, STEP_Q
 
 __all__ = ["Grid", "FULL", "QUICK", "run_case", "case_inputs", "worker_pool"]
 
@@ -30,6 +30,14 @@ __all__ = ["Grid", "FULL", "QUICK", "run_case", "case_inputs", "worker_pool"]
 # different order from run to run, and bisections and scans can amplify last-bit
 # differences; one thread per process makes results identical for any --jobs.
 _THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+def _ignore_sigint():
+    # Ctrl-C reaches the whole process group: the parent alone handles it and terminates
+    # the pool, so a worker prints no traceback of its own.
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 @contextlib.contextmanager
@@ -44,7 +52,7 @@ def worker_pool(jobs: int):
     try:
         # Fresh interpreters: forking a process whose BLAS and engine may hold threads or
         # locks can deadlock the child.
-        pool = multiprocessing.get_context("spawn").Pool(jobs)
+        pool = multiprocessing.get_context("spawn").Pool(jobs, initializer=_ignore_sigint)
     finally:
         for v, x in saved.items():
             if x is None:
@@ -69,7 +77,7 @@ class Grid:
     locus_points: int             # q points of the root locus
     envelope_step_m: float        # altitude step of the incompressible envelopes
     mach_line_step_m: float       # altitude step of the compressible Mach lines
-    all_machs: bool               # spec 05's Mach lists (else the design Mach only)
+    all_machs: bool               # the source's Mach lists per case (else the design Mach only)
     step_t_end: float             # [s] step runs
     sweep_q_points: int           # q points of the time-simulation LCO sweep
     sweep_t_end: float            # [s] each LCO sweep run
@@ -89,17 +97,17 @@ FULL = Grid("full", 12, 241, 5000.0, 1000.0, True, 3.0, 4, 30.0, FREEPLAYS_DEG,
 QUICK = Grid("quick", 5, 81, 10000.0, 2500.0, False, 2.0, 2, 10.0, (0.2,), (0.0, 0.2), 2,
              (1.05,), 3.0, False)
 
-# Spec 05: the Mach lines of the compressible cases' analyses.
+# The Mach lines of the compressible cases' analyses.
 MACHS_SUBSONIC = (0.5, 0.6, 0.7)
 MACHS_SUPERSONIC = (0.3, 0.5, 0.6, 0.7, 1.2, 1.5, 2.0)
-# Spec 05: flight points (Mach, altitude [m]) of the compressible cases' runs: Model 2's
+# Flight points (Mach, altitude [m]) of the compressible cases' runs: Model 2's
 # step runs, Model 3's steps across 0-20 km at the design Mach, and Model 3's LCO points
 # (freeplay 0.2°) at 10 km over the Mach list and at the design Mach over 0-20 km.
 SUBSONIC_STEP_POINTS = ((0.5, 0.0), (0.5, 20000.0), (0.6, 0.0), (0.7, 5000.0), (0.7, 10000.0))
 SUPERSONIC_ALTITUDES = (0.0, 5000.0, 10000.0, 15000.0, 20000.0)
 SUPERSONIC_LCO_ALTITUDE = 10000.0
 FLIGHT_LCO_FREEPLAY_DEG = 0.2
-# Incompressible step runs (spec 04 §4.5) and the envelope altitudes [m].
+# Incompressible step runs (docs/simulation.md) and the envelope altitudes [m].
 ENVELOPE_ALTITUDES = (-30000.0, 20000.0)
 
 
@@ -172,7 +180,7 @@ def _stable_q(limits: dict, q: float) -> bool:
 
 
 def _simulation_stage(path: str, controller: str, grid: Grid, limits: dict) -> dict:
-    """Spec 04 §4.5 on the closed loop (exact path, discrete controller, torque
+    """The typical simulations (docs/simulation.md) on the closed loop (exact path, discrete controller, torque
     saturation): 1° steps with an ideal and with the quantised, noisy sensor and with
     freeplay; the LCO amplitude sweep beside the describing function over the stable
     range (up to the searched range's top without an upper limit); runs at and above
@@ -240,8 +248,6 @@ def _flight_point_runs(path, case, K, grid: Grid) -> dict:
     from ..closedloop.analysis import controller_loop
     from ..io.cases import load_case
     from ..simulation.simulate import lco_sweep, simulate_case
-
-    import numpy as np
 
     loaded = {}
 
@@ -377,8 +383,8 @@ def run_case(case, out: Optional[Path] = None, *, grid: Grid = FULL,
     from ..io.cases import case_file, load_case
 
     say = progress or (lambda msg: None)
-    if not (isinstance(jobs, int) and jobs >= 1):
-        raise InvalidInput(f"jobs = {jobs!r}: must be an integer >= 1")
+    if not (isinstance(jobs, int) and 1 <= jobs <= MAX_JOBS):
+        raise InvalidInput(f"jobs = {jobs!r}: must be an integer in [1, {MAX_JOBS}]")
     path = case_file(case)
     c = load_case(path)
     label = c.number if c.number is not None else path.stem

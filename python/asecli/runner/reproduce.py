@@ -14,6 +14,7 @@ from typing import Optional, Sequence
 from ..report.case_report import reference_rows, stage_note
 from ..runner.case_study import FULL, Grid, run_case, worker_pool
 from ..runner.cache import StageCache
+from ..defaults import MAX_JOBS
 from ..errors import InvalidInput, NumericalError
 from ..report.markdown import cell as fmt, write_report
 
@@ -44,8 +45,8 @@ def reproduce(out: Optional[Path] = None, *, cases: Sequence[int] = ALL_CASES,
     cases = list(cases)
     if not cases or any(not (isinstance(n, int) and n in ALL_CASES) for n in cases):
         raise InvalidInput(f"cases {cases}: each must be one of 1-13")
-    if not (isinstance(jobs, int) and jobs >= 1):
-        raise InvalidInput(f"jobs = {jobs!r}: must be an integer >= 1")
+    if not (isinstance(jobs, int) and 1 <= jobs <= MAX_JOBS):
+        raise InvalidInput(f"jobs = {jobs!r}: must be an integer in [1, {MAX_JOBS}]")
     cache = cache or StageCache()
     say = say or (lambda msg: None)
     t0 = time.perf_counter()
@@ -245,12 +246,17 @@ def _overlays(out: Path, summaries) -> list:
 
 
 def _write(out: Path, summary: dict, summaries) -> None:
+    from ..io.cases import bundled_case
+    from ..report import provenance
+
     out.mkdir(parents=True, exist_ok=True)
-    (out / "reproduce_summary.json").write_text(json.dumps(summary, indent=2, allow_nan=False)
-                                                + "\n")
+    origin = provenance.collect([bundled_case(r["case"]) for r in summary["cases"]])
+    (out / "reproduce_summary.json").write_text(json.dumps({**summary, "provenance": origin},
+                                                           indent=2, allow_nan=False) + "\n")
     lines = [f"{len(summaries)} cases, {summary['grid']} grid. Each case's own report is in "
              "`caseNN/report.html`.", "", *_tables(summary["cases"])]
     if "reference" in summary:
         lines += ["", "## Comparison with reference values", "",
                   *reference_rows(summary["reference"])]
+    lines += ["", *provenance.markdown(origin)]
     write_report(out, "asecli case studies: comparison", lines, _overlays(out, summaries))

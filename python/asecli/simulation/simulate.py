@@ -1,4 +1,4 @@
-"""Hybrid time simulation of the AE / ASE loop with pitch freeplay (spec 04).
+"""Hybrid time simulation of the AE / ASE loop with pitch freeplay (docs/simulation.md).
 
 A thin Python layer over the C++ engine (:func:`asecli._core.simulate`): it builds the
 engine's options from engineering inputs, runs it, and post-processes the histories
@@ -27,14 +27,14 @@ import numpy as np
 
 from .. import _core
 from ..errors import InvalidInput, NumericalError
-from ..defaults import FREEPLAYS_DEG, SAMPLE_RATE_HZ
+from ..defaults import FREEPLAYS_DEG, SAMPLE_RATE_HZ, SIM_MAX_RECORD_BYTES
 
 __all__ = ["SimulationResult", "LcoReport", "SignalLco", "simulate_model", "simulate_case",
            "lco_sweep", "LcoSweep", "LcoSweepPoint", "df_tolerance_deg", "harmonics",
            "scipy_reference", "engine_controller", "HISTORY_COLUMNS"]
 
 DEG = 180.0 / math.pi
-# Pulse scale of the sensitivity check (spec 04 §4.4) and the separation threshold as a
+# Pulse scale of the sensitivity check (docs/simulation.md) and the separation threshold as a
 # fraction of the reference run's settled gap amplitude (or of max|gap| if it has none).
 SENSITIVITY_SCALE = 1.01
 SEPARATION_FRACTION = 0.1
@@ -171,7 +171,7 @@ def _signal_lco(t, y, scale, floor, fraction, rel_tol=0.05) -> SignalLco:
 
 @dataclasses.dataclass
 class LcoReport:
-    """LCO from simulation (spec 04 §4.4): ``amplitude_deg`` is the freeplay-spring
+    """LCO from simulation (docs/simulation.md): ``amplitude_deg`` is the freeplay-spring
     deflection α − θ (the fin pitch in the AE run, θ = 0), ``pitch_amplitude_deg`` the fin
     pitch, both half peak-to-peak over the last ``fraction`` of the run; ``status`` one of
     "lco" (settled), "decayed", "irregular" (sustained but not periodic: noise or
@@ -317,6 +317,24 @@ def _finite(name, v, *, lo=None, positive=False):
     return float(v)
 
 
+def record_bytes(t_end: float, output_rate: float) -> float:
+    """Memory [bytes] of the recorded history of a run of ``t_end`` [s] sampled at
+    ``output_rate`` [Hz]: every engine column, 8 B a value, held twice (the engine's
+    record and the Python copy)."""
+    return (math.floor(t_end * output_rate) + 1) * len(_SIGNALS) * 8 * 2
+
+
+def check_record_size(t_end: float, output_rate: float) -> None:
+    """Refuse a run whose recorded history would exceed ``SIM_MAX_RECORD_BYTES``."""
+    need = record_bytes(t_end, output_rate)
+    if need > SIM_MAX_RECORD_BYTES:
+        raise InvalidInput(
+            f"t_end {t_end:g} s at output rate {output_rate:g} Hz records "
+            f"{math.floor(t_end * output_rate) + 1:.3g} samples of {len(_SIGNALS)} signals "
+            f"({need / 1024**3:.3g} GiB), above the limit of "
+            f"{SIM_MAX_RECORD_BYTES / 1024**3:g} GiB: shorten --t-end or lower --output-rate")
+
+
 def _integrator(name):
     try:
         return {"cvode": _core.Integrator.cvode, "exact": _core.Integrator.exact}[name]
@@ -333,6 +351,7 @@ def _base_options(loop, integrator, speed, q, t_end, output_rate, freeplay_deg, 
     o.q = _finite("q [Pa]", q, lo=0.0)
     o.t_end = _finite("t_end [s]", t_end, positive=True)
     o.output_rate = _finite("output rate [Hz]", output_rate, positive=True)
+    check_record_size(o.t_end, o.output_rate)
     o.freeplay.delta = math.radians(_finite("freeplay [deg]", freeplay_deg, lo=0.0))
     o.freeplay.restitution = _finite("restitution", restitution)
     o.cvode.rtol = _finite("rtol", rtol, positive=True)
@@ -484,7 +503,7 @@ def simulate_case(case, controller, q: Optional[float] = None, *, freeplay_deg: 
     noise of seed ``seed`` (``quantise``), a command ``command`` ("step", "pulse", "sine"
     or "none") of ``command_deg`` starting at ``command_start`` [s] (pulse length
     ``command_ms``, sine frequency ``command_hz``), a limiter on command amplitude/rate,
-    and optionally a moment pulse on the fin. Step metrics (spec 04 §4.4) for a step
+    and optionally a moment pulse on the fin. Step metrics (docs/simulation.md) for a step
     command, with ω_n the closed loop's −3 dB bandwidth at q (continuous controller;
     ``bandwidth`` False skips it)."""
     from ..io.cases import as_case

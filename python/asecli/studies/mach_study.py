@@ -181,8 +181,12 @@ def run_mach_study(model_path, machs, out_dir, quiet=False) -> Path:
             "auto", "mazelsky-drischler"):
         log("effect of the corrected M 0.5 phi'_cMq row")
         summary["m4_correction"] = _m4_effect(model)
+    from ..report import provenance
+
+    summary["provenance"] = provenance.collect([model_path])
     (out / "summary.json").write_text(json.dumps(summary, indent=2, allow_nan=False))
-    write_report(out, f"Compressible flutter study: {model.name}", _markdown(summary),
+    write_report(out, f"Compressible flutter study: {model.name}",
+                 _markdown(summary) + ["", *provenance.markdown(summary["provenance"])],
                  [("envelope.png", "Flutter envelope: one line per Mach, match points")]
                  + figures)
     return out / "report.html"

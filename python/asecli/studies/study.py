@@ -17,6 +17,7 @@ from ..engine.flutter import divergence, envelope, flutter, sweep
 from ..engine.lco import keq_scan, lco, lco_vs_q
 from ..engine.model import load_model
 from ..progress import ProgressBar
+from ..report import provenance
 from ..report.markdown import write_report
 from ..defaults import FREEPLAYS_DEG
 
@@ -85,6 +86,7 @@ def run_study(model_path, out_dir, quiet=False) -> Path:
         "divergence_q": q_div,
         "envelope": env.to_dict(),
         "lco": {"q": q_lco, "points": lco_point, "curves": [c.to_dict() for c in curves]},
+        "provenance": provenance.collect([model_path]),
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=2, allow_nan=False))
     (out / "sweep_q.json").write_text(json.dumps(sq.to_dict(), allow_nan=False))
@@ -126,5 +128,5 @@ def _write_report(out: Path, s: dict):
         for b in p["lco"]:
             md.append(f"| {p['freeplay_deg']} | {b['k_eq']:.4g} | {b['frequency_hz']:.4f} | "
                       f"{b['amplitude_deg']:.4f} | {'yes' if b['stable'] else 'no'} |")
-    md += ["", "![LCO amplitude vs q](lco_vs_q.png)", ""]
+    md += ["", "![LCO amplitude vs q](lco_vs_q.png)", "", *provenance.markdown(s["provenance"])]
     write_report(out, f"Flutter study: {s['model']} ({s['regime']})", md)

@@ -1,4 +1,4 @@
-"""Controller design for a case (spec 03 §3.3): generalised plant, H∞, H2 or μ synthesis
+"""Controller design for a case (docs/user-guide.md: Controller design): generalised plant, H∞, H2 or μ synthesis
 (D-K iteration, :mod:`asecli.synthesis.dk`),
 the input→output norm table, reduction to the case's order with the loop re-checked,
 and the controller files.

@@ -1,4 +1,4 @@
-"""μ-synthesis by D-K iteration (spec 03 §3.3).
+"""μ-synthesis by D-K iteration (docs/user-guide.md: Controller design).
 
 The uncertainty structure comes from the generalised plant's channels
 (:attr:`asecli.synthesis.plant.GeneralisedPlant.channels`, in the plant's signal order):

@@ -1,7 +1,7 @@
-"""Weighted generalised plant of the robust synthesis (spec 03 §3.2).
+"""Weighted generalised plant of the robust synthesis (docs/user-guide.md: Weights, generalised plant and cases).
 
 The physical ASE plant comes from the C++ engine (``asecli._core.ase_plant``); this
-module only adds the weights of spec 03 §3.1 and interconnects everything by signal
+module only adds the weights of docs/user-guide.md (Weights, generalised plant and cases) and interconnects everything by signal
 name with :func:`control.interconnect`. No physics is derived here.
 
 Signals of the generalised plant (``GeneralisedPlant.P``), in this order::
@@ -33,7 +33,7 @@ __all__ = ["METHODS", "WIRING", "Channel", "GeneralisedPlant", "generalised_plan
 
 METHODS = ("q", "g", "gq", "gk")
 
-# W_q1 = 1/(Z_Q_MARGIN max|z_q|), W_q2 = q_dist Z_Q_MARGIN max|z_q| (spec 03 §3.1).
+# W_q1 = 1/(Z_Q_MARGIN max|z_q|), W_q2 = q_dist Z_Q_MARGIN max|z_q| (docs/user-guide.md: Weights, generalised plant and cases).
 Z_Q_MARGIN = 1.5
 
 # Weight name -> (input signal, output signal) inside the generalised plant; a weight's
@@ -170,7 +170,7 @@ def _physical_plant(model: Model, speed: float, q0: float):
 
 def generalised_plant(model: Model, speed: float, q0: float, method: str,
                       weights: Mapping[str, object]) -> GeneralisedPlant:
-    """Assemble the weighted generalised plant of spec 03 §3.2 by named signals.
+    """Assemble the weighted generalised plant of docs/user-guide.md (Weights, generalised plant and cases) by named signals.
 
     Parameters
     ----------
@@ -262,7 +262,7 @@ def generalised_plant(model: Model, speed: float, q0: float, method: str,
 
 @dataclasses.dataclass
 class ZqPeak:
-    """Peak |z_q(t)| after a unit d_cmd step (spec 03 §3.2 definition of max|z_q|).
+    """Peak |z_q(t)| after a unit d_cmd step (docs/user-guide.md (Weights, generalised plant and cases) definition of max|z_q|).
 
     ``plunge`` [N/Pa] and ``pitch`` [N m/Pa] with the times [s] they occur at, for the
     airspeed ``speed`` [m/s] and dynamic pressure ``q0`` [Pa] of the computation.

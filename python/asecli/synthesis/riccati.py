@@ -1,4 +1,4 @@
-"""H∞ and H2 controller synthesis on a generalised plant (spec 03 §3.3).
+"""H∞ and H2 controller synthesis on a generalised plant (docs/user-guide.md: Controller design).
 
 The plant is any continuous-time :class:`control.StateSpace` with named signals,
 partitioned as python-control and SLICOT expect: the last ``ncon`` inputs are the
@@ -630,7 +630,7 @@ class NormTable:
 
 
 def io_norm_table(cl) -> NormTable:
-    """The input→output H∞ norm table of a (weighted) closed loop (spec §3.3): which
+    """The input→output H∞ norm table of a (weighted) closed loop: which
     pair sets γ, and so which weighting to relax."""
     import control as ct
 

@@ -1,4 +1,4 @@
-"""Weighting functions of the robust synthesis (spec 03 §3.1).
+"""Weighting functions of the robust synthesis (docs/user-guide.md: Weights, generalised plant and cases).
 
 Every weight is a SISO :class:`control.StateSpace` with one named input and one named
 output, so that :mod:`asecli.synthesis.plant` can interconnect it by signal name. Gains are in

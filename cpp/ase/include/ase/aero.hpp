@@ -1,6 +1,6 @@
 #pragma once
 // Aerodynamic operators of the typical section, per unit dynamic pressure at a
-// fixed airspeed U. Every regime has the form (spec 01 §1.2)
+// fixed airspeed U. Every regime has the form (docs/user-guide.md: Regimes and their validity)
 //
 //   Q_aero = q (-Mq x'' - Cq x' - Kq x + Eq x_a),   x = [h, alpha]
 //   x_a'   = Aa x_a + Ba (Wx x + Wv x')

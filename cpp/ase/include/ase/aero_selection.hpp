@@ -1,5 +1,5 @@
 #pragma once
-// Which aerodynamic model a fin uses at its Mach number (spec 01 §1.2, 06 §6.3), and
+// Which aerodynamic model a fin uses at its Mach number (docs/user-guide.md: Regimes and their validity), and
 // the exact frequency-domain counterpart every state-space realisation is checked
 // against.
 #include <optional>

@@ -1,6 +1,6 @@
 #pragma once
 // Aeroelastic (AE) typical-section model: state-space assembly at (U, rho) and
-// the δq linear fractional transformation at (U, q0) (spec 02 §2.1).
+// the δq linear fractional transformation at (U, q0) (docs/user-guide.md: Regimes and their validity).
 #include <Eigen/Dense>
 #include <memory>
 

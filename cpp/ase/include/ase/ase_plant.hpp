@@ -1,5 +1,5 @@
 #pragma once
-// Physical aeroservoelastic (ASE) plant (spec 01 §1.1, §1.3; spec 03 §3.2): the AE
+// Physical aeroservoelastic (ASE) plant (docs/user-guide.md: Weights, generalised plant and cases): the AE
 // block with its torsional spring k_αθ ending at the transmission output θ instead of
 // the ground, and the electromechanical actuator (EMA) driving θ. Both keep the δq
 // channel of dq_lft as their first two inputs/outputs, so DqLft::close(δq) equals the

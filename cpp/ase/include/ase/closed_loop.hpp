@@ -1,5 +1,5 @@
 #pragma once
-// A plant in feedback with a controller, joined by signal names (spec 03 §3.4). The
+// A plant in feedback with a controller, joined by signal names (docs/user-guide.md: Closed-loop analyses). The
 // closed loop keeps the plant's δq channel in front, so it is again a DqLft: the
 // μ-method, p-sweeps and the rebuilt-plant route all apply to it unchanged.
 #include <string>

@@ -1,5 +1,5 @@
 #pragma once
-// Flutter searches on the AE model (spec 02 §2.2–2.5): p-method sweeps,
+// Flutter searches on the AE model (docs/user-guide.md: Flutter methods): p-method sweeps,
 // nominal μ-method (exact eigenvalue search over the repeated real δq),
 // real-μ frequency sweep, flutter speed at fixed density, divergence, envelope.
 #include <complex>
@@ -44,6 +44,13 @@ struct SearchOptions {
                                   // at the first bracket: same first crossing, fewer evaluations)
     SearchAlgorithm algorithm = SearchAlgorithm::Brent;
     int max_iterations = 200;
+    // Adaptive scan (mu_search, loop_q_search_rebuild): steps bounded by the eigenvalues'
+    // first-order reach of the imaginary axis (dλ/dq from left/right eigenvectors), never
+    // shorter than the uniform scan's step (range / scan_points) nor longer than
+    // max_stride of them: long steps where the loop is well damped, uniform ones near a
+    // crossing.
+    bool adaptive_scan = false;
+    int max_stride = 8;
 };
 
 struct SearchResult {
@@ -87,7 +94,7 @@ struct RealMuPeaks {
 };
 RealMuPeaks real_mu_peaks(const DqLft& lft, const std::vector<double>& omegas);
 
-// Flutter speed at fixed density by the source's iteration (spec 02 §2.5):
+// Flutter speed at fixed density by the source's iteration (docs/user-guide.md: Flutter methods):
 // U_{j+1} = sqrt(2 q_j / rho) with q_j from the μ-method at U_j; relaxation
 // U_j = U_{j-1} + n (U_j - U_{j-1}) when the start point is already unstable.
 struct FlutterSpeed {

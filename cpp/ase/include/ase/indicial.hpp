@@ -1,6 +1,6 @@
 #pragma once
 // Indicial (step-response) aerodynamic functions for the compressible regimes
-// (spec 01 §1.2). s = U t / b is the distance travelled in semichords.
+// (docs/user-guide.md: Regimes and their validity). s = U t / b is the distance travelled in semichords.
 //
 // Lift and moment about the elastic axis (EA), "Theodorsen" notation:
 //   L    = q S      [2π ∫φ_c  ẇ1 dτ + 4π (b/U) ∫φ_cq  ẇ2 dτ]

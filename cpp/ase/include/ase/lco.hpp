@@ -1,5 +1,5 @@
 #pragma once
-// Describing-function (quasi-linear) LCO search for pitch freeplay (spec 02 §2.8).
+// Describing-function (quasi-linear) LCO search for pitch freeplay (docs/user-guide.md: Describing-function LCO).
 #include <vector>
 
 #include "ase/aeroelastic.hpp"

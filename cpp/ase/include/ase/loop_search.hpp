@@ -1,5 +1,5 @@
 #pragma once
-// Searches on a closed loop (spec 03 §3.4): the physical ASE plant of a fin closed with a
+// Searches on a closed loop (docs/user-guide.md: Closed-loop analyses): the physical ASE plant of a fin closed with a
 // continuous controller by signal names, rebuilt and closed again at every evaluated
 // point. The rebuilt-plant limits are the independent route beside mu_search on the
 // loop's δq LFT; the grid searches find every stability boundary along airspeed

@@ -1,5 +1,5 @@
 #pragma once
-// Match points at fixed Mach (spec 02 §2.6): the ISA altitude where the flutter
+// Match points at fixed Mach (docs/user-guide.md: Match points): the ISA altitude where the flutter
 // dynamic pressure at U = M a(h) equals the atmosphere's q = (γ/2) p(h) M². Below
 // that altitude the fin flutters at this Mach.
 #include <optional>
@@ -37,7 +37,7 @@ struct MatchOptions {
 std::optional<Crossing> flutter_q(const AeroelasticModel& model, double speed, double q_hi,
                                   const SearchOptions& options = {});
 
-// The source's iteration (spec 02 §2.6) from altitude_start: at (ρ_j, U_j) the μ-method
+// The source's iteration (docs/user-guide.md: Match points) from altitude_start: at (ρ_j, U_j) the μ-method
 // gives the flutter density ρ_{j+1} = 2 q_f / U_j², whose ISA altitude sets
 // U_{j+1} = M a(h_{j+1}); an iterate that is already unstable is relaxed towards the
 // previous one. The model's Mach is used. nullopt when no flutter lies within the

@@ -1,6 +1,7 @@
 #pragma once
-// Typical-section fin model data (spec 01 §1.4, spec 06 §6.3). SI units.
+// Typical-section fin model data (docs/model-format.md). SI units.
 #include <string>
+#include <vector>
 
 namespace ase {
 
@@ -55,7 +56,7 @@ struct FlightPoint {
     double dynamic_pressure() const;
 };
 
-// [aero] options of the compressible regimes (spec 06 §6.3).
+// [aero] options of the compressible regimes (docs/model-format.md).
 struct AeroOptions {
     // "auto" | "mazelsky-drischler" | "generic-subsonic" | "supersonic-linear" | "file:PATH"
     std::string indicial = "auto";
@@ -64,6 +65,17 @@ struct AeroOptions {
     bool corrected_m4 = false;  // corrected M 0.5 φ'_cMq row of the Mazelsky tables
     // Folder holding mazelsky_drischler.toml; empty = the installed default.
     std::string data_dir;
+};
+
+// A value the loader derived from a convenience key (e.g. k_h from f_h), echoed so the
+// user sees what was analysed.
+struct ConvertedInput {
+    std::string key;         // "structure.k_h"
+    double value = 0;        // in `unit`
+    std::string unit;
+    std::string from;        // "structure.f_h"
+    double input = 0;        // in `input_unit`
+    std::string input_unit;
 };
 
 struct ModelData {
@@ -75,12 +87,16 @@ struct ModelData {
     Sensor sensor;
     FlightPoint flight;
     AeroOptions aero;
+    // False when the file has no [actuator] table: fin-only analyses run, the ASE
+    // plant refuses the model.
+    bool has_actuator = true;
+    std::vector<ConvertedInput> converted;
 
     // Physical consistency checks; throws InvalidInput naming the key.
     void validate() const;
 };
 
-// Reads a model TOML file (spec 06 §6.3) and validates it. Every error names the
+// Reads a model TOML file (docs/model-format.md) and validates it. Every error names the
 // file, the key and the allowed range.
 ModelData load_model(const std::string& path);
 ModelData parse_model(const std::string& toml_text, const std::string& source_name);

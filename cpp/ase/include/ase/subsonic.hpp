@@ -1,5 +1,5 @@
 #pragma once
-// Subsonic compressible indicial functions (spec 01 §1.2): the Mazelsky–Drischler
+// Subsonic compressible indicial functions (docs/user-guide.md: Regimes and their validity): the Mazelsky–Drischler
 // tables (M 0.5, 0.6, 0.7), a generic model for any 0 < M <= 0.8, the physical
 // limit checks, and the reduced (refitted) realisation.
 //

@@ -1,6 +1,6 @@
 #pragma once
-// Exact 2-D linearised supersonic indicial functions (spec 01 §1.2, "Supersonic
-// indicial functions") and their exponential fits.
+// Exact 2-D linearised supersonic indicial functions (docs/compressible.md) and their
+// exponential fits.
 //
 // The functions are in the elastic-axis notation of indicial.hpp: s = U t / b is the
 // distance travelled in semichords, the EA lies b(1 + a) behind the leading edge, lift

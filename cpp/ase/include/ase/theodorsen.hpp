@@ -4,7 +4,7 @@
 
 namespace ase {
 
-// Jones' coefficients (spec 01 §1.2); identical to Jones' Wagner-function
+// Jones' coefficients (docs/user-guide.md: Regimes and their validity); identical to Jones' Wagner-function
 // approximation 1 - 0.165 e^{-0.0455 s} - 0.335 e^{-0.3 s}.
 struct JonesCoefficients {
     static constexpr double c1 = 0.10805;

@@ -1,5 +1,5 @@
 #pragma once
-// Post-processing of time histories (spec 04 §4.4): step metrics and LCO detection.
+// Post-processing of time histories (docs/simulation.md): step metrics and LCO detection.
 // SI units (angles in rad, current in A); the reporting layer converts to degrees.
 #include <vector>
 
@@ -42,7 +42,7 @@ struct StepMetrics {
 // The closed-loop bandwidth ω_n is a frequency-response quantity, not computed here.
 StepMetrics step_metrics(const SimResult& result, double amplitude, double step_time = 0);
 
-// Sensitivity check of spec 04 §4.4 (rerun with the pulse scaled by 1.01): the first
+// Sensitivity check of docs/simulation.md (rerun with the pulse scaled by 1.01): the first
 // time at which two histories on the same grid differ by more than threshold; NaN if
 // they never do. Throws InvalidInput for mismatched lengths or threshold <= 0.
 double separation_time(const std::vector<double>& t, const std::vector<double>& a,

@@ -1,9 +1,9 @@
 #pragma once
-// Time-domain simulation of the AE / ASE loop with pitch freeplay (spec 04 §4.1–4.3).
+// Time-domain simulation of the AE / ASE loop with pitch freeplay (docs/simulation.md).
 //
 // The plant is the linear model of ase::shaft_lft (AE run, shaft grounded θ = 0) or
 // ase::ase_plant (EMA on the shaft), closed at δq = 0, with its linear pitch spring
-// k_αθ (α − θ) replaced by the freeplay contact law of spec 04 §4.2. Between contact
+// k_αθ (α − θ) replaced by the freeplay contact law of docs/simulation.md. Between contact
 // events the loop is linear (one mode per contact state and torque-saturation state),
 // so two independent integrators apply:
 //   - Integrator::Cvode: SUNDIALS CVODE, BDF + Newton with the exact Newton matrix
@@ -34,7 +34,7 @@ enum class Loop { Aeroelastic, Plant, ClosedLoop };
 std::string to_string(Integrator i);
 std::string to_string(Loop l);
 
-// Freeplay contact model (spec 04 §4.2).
+// Freeplay contact model (docs/simulation.md).
 struct Freeplay {
     double delta = 0;        // dead-zone half-width δ [rad], >= 0 (total gap 2δ)
     // Coefficient of restitution ε in (0, 1]; 1 switches the contact damper off
@@ -105,7 +105,7 @@ struct SimOptions {
     Loop loop = Loop::Aeroelastic;
     Integrator integrator = Integrator::Cvode;
     double speed = 0;  // [m/s]; 0 = the model's flight-point airspeed
-    // Dynamic pressure [Pa] at that airspeed (spec 06 q convention: only the density
+    // Dynamic pressure [Pa] at that airspeed (the q convention of docs/user-guide.md: only the density
     // changes); NaN = the flight point's.
     double q = std::numeric_limits<double>::quiet_NaN();
     double t_end = 1;           // [s], > 0

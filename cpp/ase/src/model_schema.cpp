@@ -1,0 +1,177 @@
+#include "ase/model_schema.hpp"
+
+#include <algorithm>
+#include <cctype>
+
+namespace ase {
+
+const ModelSchema& model_schema() {
+    static const ModelSchema schema{
+        {
+            {"model", true, "Identification and aerodynamic theory."},
+            {"structure", true,
+             "Typical-section fin: plunge h (positive down) and pitch alpha (nose up) about "
+             "the elastic axis (EA)."},
+            {"actuator", false,
+             "Electromechanical actuator (motor, gear, output shaft). Needed only by the "
+             "ASE plant (synthesis, closed-loop analysis, simulation of a case); fin-only "
+             "analyses (flutter, sweep, envelope, lco, matchpoint, study, simulate of a "
+             "model) run without it."},
+            {"sensor", false, "Fin-angle encoder on the output shaft."},
+            {"flight", true,
+             "Flight point: ISA altitude and Mach, or speed and density."},
+            {"aero", false,
+             "Options of the compressible aerodynamics; see 'Compressible aerodynamics by "
+             "Mach' in docs/user-guide.md."},
+        },
+        {
+            {"model", "name", "string", "-", "any text", "required",
+             "Name used in reports and JSON results."},
+            {"model", "regime", "string", "-",
+             "steady | quasi-steady | incompressible | compressible | piston", "required",
+             "Aerodynamic theory; see 'Regimes and their validity' in docs/user-guide.md."},
+
+            {"structure", "a", "number", "semichords", "in (-1, 1)",
+             "required unless elastic_axis_pct is given",
+             "EA (pitch axis) position aft of mid-chord; a = -0.6 is the EA at 20 % chord. "
+             "I_alpha and x_cg are about the EA: moving the EA without changing them "
+             "describes a different fin (see 'Inertia about the elastic axis')."},
+            {"structure", "elastic_axis_pct", "number", "% chord from the leading edge",
+             "in (0, 100)", "optional, instead of a",
+             "EA position as engineers quote it; converted to a = 2 elastic_axis_pct/100 - 1 "
+             "and echoed as a converted input."},
+            {"structure", "b", "number", "m", "> 0", "required", "Semichord (chord = 2 b)."},
+            {"structure", "span", "number", "m", "> 0", "required",
+             "Span; the reference area is S = 2 b span."},
+            {"structure", "mass", "number", "kg", "> 0", "required",
+             "Mass of the pitching fin; its static moment about the EA is mass x_cg."},
+            {"structure", "plunge_mass", "number", "kg", ">= mass", "required",
+             "Total plunging mass: the fin plus the carriage that plunges with it."},
+            {"structure", "I_alpha", "number", "kg m^2",
+             "> 0 and plunge_mass I_alpha > (mass x_cg)^2", "required",
+             "Pitch moment of inertia of the fin about the elastic axis, not about the CG "
+             "(I_alpha = I_cg + mass x_cg^2)."},
+            {"structure", "k_h", "number", "N/m", "> 0", "required unless f_h is given",
+             "Plunge spring stiffness."},
+            {"structure", "f_h", "number", "Hz", "> 0", "optional, instead of k_h",
+             "Uncoupled plunge frequency; converted to k_h = plunge_mass (2 pi f_h)^2 and "
+             "echoed as a converted input."},
+            {"structure", "k_alpha", "number", "N m/rad", "> 0",
+             "required unless f_alpha is given",
+             "Total torsional stiffness between the fin and the actuator's output shaft. "
+             "Fin-only analyses hold the shaft, so k_alpha is the fin's pitch spring k_α "
+             "(moment -k_alpha alpha). In the ASE plant the same spring, written k_αθ, "
+             "joins the fin pitch alpha to the shaft angle theta and carries the torque "
+             "k_alpha (alpha - theta); the freeplay of lco and simulate sits in it."},
+            {"structure", "f_alpha", "number", "Hz", "> 0", "optional, instead of k_alpha",
+             "Uncoupled pitch frequency with the shaft held; converted to k_alpha = "
+             "I_alpha (2 pi f_alpha)^2 and echoed as a converted input."},
+            {"structure", "c_h", "number", "N s/m", ">= 0", "required",
+             "Viscous plunge damping."},
+            {"structure", "c_alpha", "number", "N m s/rad", ">= 0", "required",
+             "Viscous pitch damping (between fin and shaft)."},
+            {"structure", "x_cg", "number", "m",
+             "finite, with plunge_mass I_alpha > (mass x_cg)^2",
+             "required unless cg_pct is given", "Centre of mass of the fin aft of the EA."},
+            {"structure", "cg_pct", "number", "% chord from the leading edge", "in [0, 100]",
+             "optional, instead of x_cg",
+             "Centre of mass as engineers quote it; converted to x_cg = b (2 cg_pct/100 - "
+             "1 - a) and echoed as a converted input."},
+
+            {"actuator", "k_T", "number", "N m/A", "> 0", "required in [actuator]",
+             "Motor torque constant: motor torque = k_T current."},
+            {"actuator", "T_cont", "number", "N m", "> 0", "required in [actuator]",
+             "Continuous (stall) motor torque, the limit the closed-loop analyses check."},
+            {"actuator", "T_peak", "number", "N m", "> 0", "required in [actuator]",
+             "Peak motor torque, the saturation of the simulations."},
+            {"actuator", "J_m", "number", "kg m^2", "> 0", "required in [actuator]",
+             "Rotor inertia on the motor side of the gear."},
+            {"actuator", "c_m", "number", "N m s/rad", ">= 0", "required in [actuator]",
+             "Rotor viscous damping on the motor side."},
+            {"actuator", "N", "number", "-", "> 0", "required in [actuator]",
+             "Transmission ratio: motor angle = N shaft angle theta."},
+
+            {"sensor", "bits", "integer", "bits", "in [1, 32]", "optional (default 14)",
+             "Encoder resolution; one step is 2 pi / 2^bits rad."},
+
+            {"flight", "altitude", "number", "m", "in [-50000, 47000] (the ISA table)",
+             "with mach, or give speed and density", "ISA altitude of the flight point."},
+            {"flight", "mach", "number", "-", "> 0", "with altitude",
+             "Mach number; the speed is mach times the ISA speed of sound, and it selects "
+             "the compressible aerodynamics."},
+            {"flight", "speed", "number", "m/s", "> 0", "with density, instead of altitude and mach",
+             "Airspeed (incompressible regimes: a compressible model needs a Mach)."},
+            {"flight", "density", "number", "kg/m^3", "> 0", "with speed",
+             "Air density."},
+
+            {"aero", "indicial", "string", "-",
+             "auto | mazelsky-drischler | generic-subsonic | supersonic-linear | file:PATH",
+             "optional (default auto)", "Indicial-function data of the compressible regime."},
+            {"aero", "fit", "string", "-", "exact | reduced", "optional (default exact)",
+             "exact realises every tabulated term; reduced refits to fit_terms exponentials."},
+            {"aero", "fit_terms", "integer", "-", "in [1, 8]", "optional (default 3)",
+             "Exponential terms per indicial function of a fit."},
+            {"aero", "corrected_m4", "boolean", "-", "true | false",
+             "optional (default false)",
+             "Replace the published M 0.5 pitch-rate moment row by its corrected form."},
+        }};
+    return schema;
+}
+
+bool ModelSchema::has_table(const std::string& table) const {
+    return std::any_of(tables.begin(), tables.end(),
+                       [&](const SchemaTable& t) { return t.name == table; });
+}
+
+bool ModelSchema::has_key(const std::string& table, const std::string& key) const {
+    return std::any_of(keys.begin(), keys.end(), [&](const SchemaKey& k) {
+        return k.table == table && k.key == key;
+    });
+}
+
+std::vector<std::string> ModelSchema::keys_of(const std::string& table) const {
+    std::vector<std::string> out;
+    for (const SchemaKey& k : keys)
+        if (k.table == table) out.push_back(k.key);
+    return out;
+}
+
+namespace {
+
+// Optimal string alignment distance (adjacent transpositions count once).
+std::size_t osa_distance(const std::string& x, const std::string& y) {
+    const std::size_t n = x.size(), m = y.size();
+    std::vector<std::vector<std::size_t>> d(n + 1, std::vector<std::size_t>(m + 1));
+    for (std::size_t i = 0; i <= n; ++i) d[i][0] = i;
+    for (std::size_t j = 0; j <= m; ++j) d[0][j] = j;
+    for (std::size_t i = 1; i <= n; ++i)
+        for (std::size_t j = 1; j <= m; ++j) {
+            const std::size_t cost = x[i - 1] == y[j - 1] ? 0 : 1;
+            d[i][j] = std::min({d[i - 1][j] + 1, d[i][j - 1] + 1, d[i - 1][j - 1] + cost});
+            if (i > 1 && j > 1 && x[i - 1] == y[j - 2] && x[i - 2] == y[j - 1])
+                d[i][j] = std::min(d[i][j], d[i - 2][j - 2] + 1);
+        }
+    return d[n][m];
+}
+
+std::string lower(std::string s) {
+    for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    return s;
+}
+
+}  // namespace
+
+std::string closest_match(const std::string& word, const std::vector<std::string>& candidates) {
+    std::string best;
+    std::size_t best_d = 3;
+    for (const std::string& c : candidates) {
+        const std::size_t d = osa_distance(lower(word), lower(c));
+        if (d < best_d && d < word.size()) {
+            best_d = d;
+            best = c;
+        }
+    }
+    return best;
+}
+
+}  // namespace ase
