@@ -12,6 +12,15 @@ import pytest
 
 from conftest import MODELS, ROOT
 
+
+def _bundled(number):
+    """The bundled case file a case number names, and the model file it names, as the
+    installed package holds them (its own copy of data/ in a regular install)."""
+    from asecli.io.cases import bundled_case
+
+    case = bundled_case(number).resolve()
+    return case, (case.parent.parent / "models" / "model1.toml").resolve()
+
 REPORT_MARKER = ".asecli-report.json"
 PROVENANCE_KEYS = {"asecli_version", "git_commit", "command", "inputs"}
 
@@ -39,6 +48,11 @@ def test_version_prints_the_package_version_and_the_checked_out_commit(cli):
     assert r.returncode == 0, r.stderr
     assert r.stdout.startswith(f"asecli {asecli.__version__}")
     git = shutil.which("git")
+    in_tree = Path(asecli.__file__).resolve().parent == (ROOT / "python" / "asecli").resolve()
+    if not in_tree:
+        # A regular (non-editable) install is not a checkout: no commit to report.
+        assert git_commit() is None and r.stdout.strip() == f"asecli {asecli.__version__}"
+        return
     if not (ROOT / ".git").exists() or git is None:
         assert git_commit() is None or git_commit() in r.stdout
         return
@@ -102,8 +116,7 @@ def test_a_case_number_names_the_bundled_case_file_and_its_model():
 
     a = argparse.Namespace(case="1", controller=None)
     files = {Path(f).resolve() for f in input_files(a)}
-    assert files == {(ROOT / "data/cases/case01.toml").resolve(),
-                     (MODELS / "model1.toml").resolve()}
+    assert files == set(_bundled(1))
     assert input_files(argparse.Namespace(case="14")) == []  # left to the command to refuse
     a = argparse.Namespace(command="reproduce", cases=[4, 10], reference=None)
     assert {Path(f).name for f in input_files(a)} == {"case04.toml", "case10.toml",
@@ -166,7 +179,7 @@ def test_report_folder_of_another_command_is_refused_before_computing(cli, tmp_p
 
 
 def test_same_command_and_input_reuses_its_folder_and_force_takes_another(cli, tmp_path):
-    case01 = ROOT / "data/cases/case01.toml"
+    case01, _ = _bundled(1)
     folder = _marked(tmp_path / "r", "analyze", case01)
     # Same command and case: past the folder check, to the missing controller.
     r = cli("analyze", "1", "--controller", tmp_path / "none.json", "--report", folder)
@@ -202,10 +215,9 @@ def test_synth_without_out_writes_under_out(cli, tmp_path):
     assert sorted(p.name for p in (tmp_path / "out" / "case01").iterdir()) == [
         "K.json", "K.reduced.json"]
     assert [p.name for p in tmp_path.iterdir()] == ["out"]
-    case01 = ROOT / "data/cases/case01.toml"
-    assert s["provenance"]["inputs"] == {str(case01.resolve()): sha256(case01),
-                                         str((MODELS / "model1.toml").resolve()):
-                                             sha256(MODELS / "model1.toml")}
+    case01, model1 = _bundled(1)
+    assert s["provenance"]["inputs"] == {str(case01): sha256(case01),
+                                         str(model1): sha256(model1)}
 
 
 # --- readable objects -------------------------------------------------------------------
@@ -246,8 +258,8 @@ def test_case_report_has_provenance_and_the_cache_has_none(cli, tmp_path):
     args = ("case", "1", "--quick", "--quiet", "--report", report, "--cache", cache)
     r = cli(*args, "--json")
     assert r.returncode == 0, r.stderr
-    case01, model1 = ROOT / "data/cases/case01.toml", MODELS / "model1.toml"
-    digests = {str(case01.resolve()): sha256(case01), str(model1.resolve()): sha256(model1)}
+    case01, model1 = _bundled(1)
+    digests = {str(case01): sha256(case01), str(model1): sha256(model1)}
     assert json.loads(r.stdout)["provenance"]["inputs"] == digests
     assert json.loads((report / "case_summary.json").read_text())["provenance"]["inputs"] == \
         digests
