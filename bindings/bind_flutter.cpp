@@ -19,7 +19,8 @@ void asepy::bind_flutter(py::module_& m) {
     py::class_<ModalDecomposition>(m, "ModalDecomposition")
         .def_readonly("eigenvalues", &ModalDecomposition::eigenvalues)
         .def_readonly("labels", &ModalDecomposition::labels);
-    m.def("modal_decomposition", &modal_decomposition, py::arg("A"), py::arg("state_names"));
+    m.def("modal_decomposition", &modal_decomposition, py::arg("A"), py::arg("state_names"),
+          py::arg("structural_mass") = Eigen::Matrix2d::Zero().eval());
     py::class_<TrackedMode>(m, "TrackedMode")
         .def_readonly("label", &TrackedMode::label)
         .def_readonly("eigenvalues", &TrackedMode::eigenvalues);
@@ -60,7 +61,8 @@ void asepy::bind_flutter(py::module_& m) {
         .def_readwrite("algorithm", &SearchOptions::algorithm)
         .def_readwrite("max_iterations", &SearchOptions::max_iterations)
         .def_readwrite("adaptive_scan", &SearchOptions::adaptive_scan)
-        .def_readwrite("max_stride", &SearchOptions::max_stride);
+        .def_readwrite("max_stride", &SearchOptions::max_stride)
+        .def_readwrite("boundary_when_unstable", &SearchOptions::boundary_when_unstable);
     py::class_<SearchResult>(m, "SearchResult")
         .def_readonly("lo", &SearchResult::lo)
         .def_readonly("hi", &SearchResult::hi)

@@ -5,6 +5,7 @@ add_library(ase_core STATIC
   src/aeroelastic.cpp
   src/ase_plant.cpp
   src/closed_loop.cpp
+  src/dq_response.cpp
   src/atmosphere.cpp
   src/errors.cpp
   src/flutter.cpp

@@ -39,3 +39,16 @@ MAX_JOBS = 64
 # the recorded signals × 8 B, held twice (the engine's record and its Python copy). A
 # longer run is refused before it starts instead of exhausting memory minutes in.
 SIM_MAX_RECORD_BYTES = 2 * 1024**3
+# A simulation has diverged when its fin pitch travel |α| exceeds this [deg] (far past
+# any fin's mechanical stops and the small-angle aerodynamics) or its oscillation grows;
+# its step metrics (overshoot, settling) are then reported as null, not as huge numbers.
+SIM_DIVERGED_PITCH_DEG = 30.0
+# A describing-function branch whose frequency is below this [Hz] is a static
+# (divergence-like) equilibrium change, not an oscillation (LCO).
+LCO_STATIC_FREQUENCY_HZ = 1e-3
+# Flutter clearance (MIL-A-8870C 3.1.1): no flutter up to 1.15 × the limit speed (15 % in
+# equivalent airspeed), i.e. 1.32 × the limit dynamic pressure at fixed airspeed, and a
+# structural damping coefficient g = 2ζ of at least 0.03 for every mode up to the limit.
+CLEARANCE_MARGIN_SPEED = 1.15
+CLEARANCE_MARGIN_Q = 1.32
+CLEARANCE_G_REQUIRED = 0.03

@@ -21,6 +21,7 @@ add_executable(ase_tests
   test_supersonic.cpp
   test_compressible.cpp
   test_loop_search.cpp
+  test_modes.cpp
 )
 target_link_libraries(ase_tests PRIVATE ase::core GTest::gtest_main)
 # test_loop_search.cpp also checks the private sign-change finder (cpp/ase/src/root_find.hpp).

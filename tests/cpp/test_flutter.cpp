@@ -189,6 +189,63 @@ TEST(MuSearch, LowerCrossingBracketsInstability) {
     EXPECT_GT(ase_test::max_real(m.lft.closed_a(r.lower->delta_q - tol)), 0.0);
 }
 
+// From an unstable start (q0 = 1000 Pa, past Model 1's flutter at 664.8 Pa from
+// bench/baseline.py): without boundary_when_unstable the search stops (the match-point
+// and closed-loop drivers rely on that); with it, each side reports the first sign
+// change from the start, here the baseline's flutter q below, where the system becomes
+// stable, and every such root brackets the change of the rebuilt model's margin.
+TEST(MuSearch, UnstableStartReportsBoundaryOfItsUnstableRegion) {
+    const Model1& m = model1();
+    const double tol = 0.01, q_start = 1000.0, q_hi = 5000.0;
+    const ase::DqLft lft = m.model.dq_lft(m.U, q_start);
+    ASSERT_GT(margin_rebuilt(m.model, m.U, q_start), 0.0);  // the start really is unstable
+    const auto stop = ase::mu_search(lft, 0.0, q_hi, options(tol));
+    EXPECT_TRUE(stop.unstable_at_start);
+    EXPECT_FALSE(stop.upper || stop.lower);
+    for (auto alg : {ase::SearchAlgorithm::Brent, ase::SearchAlgorithm::Newton,
+                     ase::SearchAlgorithm::Bisection}) {
+        ase::SearchOptions o = options(tol, alg);
+        o.boundary_when_unstable = true;
+        const auto mu = ase::mu_search(lft, 0.0, q_hi, o);
+        const auto rebuilt = ase::q_search_rebuild(m.model, m.U, q_start, 0.0, q_hi, o);
+        for (const auto* r : {&mu, &rebuilt}) {
+            EXPECT_TRUE(r->unstable_at_start);
+            ASSERT_TRUE(r->lower.has_value());
+            EXPECT_NEAR(r->lower->q, kBaselineQFlutter, tol + kBaselineQTolerance);
+            EXPECT_NEAR(r->lower->frequency_hz, kBaselineFreqHz, 5e-4);
+            EXPECT_GE(r->lower_crossings, 1);
+            // Stable just below the boundary, unstable just above it.
+            EXPECT_LT(margin_rebuilt(m.model, m.U, r->lower->q - tol), 0.0);
+            EXPECT_GT(margin_rebuilt(m.model, m.U, r->lower->q + tol), 0.0);
+            if (r->upper) {  // a re-stabilisation above the start, if any, is a true one
+                EXPECT_GT(r->upper->q, q_start);
+                EXPECT_GT(margin_rebuilt(m.model, m.U, r->upper->q - tol), 0.0);
+                EXPECT_LT(margin_rebuilt(m.model, m.U, r->upper->q + tol), 0.0);
+            }
+        }
+    }
+    // The adaptive scan keeps to the same boundary.
+    ase::SearchOptions a = options(tol);
+    a.boundary_when_unstable = true;
+    a.adaptive_scan = true;
+    const auto ad = ase::mu_search(lft, 0.0, q_hi, a);
+    ASSERT_TRUE(ad.lower.has_value());
+    EXPECT_NEAR(ad.lower->q, kBaselineQFlutter, tol + kBaselineQTolerance);
+}
+
+// From a stable start the option changes nothing.
+TEST(MuSearch, BoundaryOptionLeavesStableStartUnchanged) {
+    const Model1& m = model1();
+    ase::SearchOptions o = options(0.01);
+    const auto plain = ase::mu_search(m.lft, m.q0 - 1000.0, m.q0 + 2000.0, o);
+    o.boundary_when_unstable = true;
+    const auto flagged = ase::mu_search(m.lft, m.q0 - 1000.0, m.q0 + 2000.0, o);
+    ASSERT_TRUE(plain.upper && flagged.upper && plain.lower && flagged.lower);
+    EXPECT_EQ(plain.upper->q, flagged.upper->q);
+    EXPECT_EQ(plain.lower->q, flagged.lower->q);
+    EXPECT_EQ(plain.evaluations, flagged.evaluations);
+}
+
 // Real μ: the smallest destabilising real δq from the frequency sweep equals
 // the μ-method's first crossing. Its δq is exact up to the ω refinement
 // (1e-12), the μ-method's within the search tolerance.

@@ -110,6 +110,14 @@ TEST(NewtonRefinement, MatchPointAgreesWithBrent) {
     EXPECT_EQ(a->iterations, b->iterations);
     EXPECT_NEAR(a->altitude, b->altitude, 0.1);
     EXPECT_NEAR(a->frequency_hz, b->frequency_hz, 1e-5);
+    // Newton follows the flutter root between iterates (Brent searches afresh at each):
+    // the same iterates, and the result from the confirming full search (mode labelled).
+    ASSERT_EQ(a->history.size(), b->history.size());
+    ASSERT_GE(a->history.size(), 5u);
+    for (std::size_t i = 0; i < a->history.size(); ++i)
+        EXPECT_NEAR(a->history[i], b->history[i], 0.1) << "iterate " << i;
+    EXPECT_FALSE(b->mode.empty());
+    EXPECT_EQ(a->mode, b->mode);
 }
 
 TEST(LoopSearch, RebuiltLimitsRefuseARangeWithoutTheDesignPoint) {

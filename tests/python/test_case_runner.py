@@ -8,7 +8,7 @@ import pytest
 
 from asecli.runner.cache import StageCache, code_fingerprint
 from asecli.runner.case_study import QUICK, run_case
-from asecli.errors import InvalidInput
+from asecli.errors import AsecliWarning, InvalidInput
 from asecli.io.reference import compare, load_reference
 
 from conftest import ROOT
@@ -35,7 +35,11 @@ def case1(tmp_path_factory):
     """Case 1 on the quick grid with a fresh cache, run once for the module."""
     root = tmp_path_factory.mktemp("case1")
     cache = StageCache(root / "cache")
-    s = run_case(1, root / "report", grid=QUICK, cache=cache)
+    # Model 1's incompressible envelope reaches M 0.358 at 20 km: the analysis stage warns
+    # in its worker, the runner issues the warning again here.
+    with pytest.warns(AsecliWarning, match="incompressible aerodynamics") as caught:
+        s = run_case(1, root / "report", grid=QUICK, cache=cache)
+    assert sum(w.category is AsecliWarning for w in caught) == 1
     return root, cache, s
 
 
@@ -45,7 +49,10 @@ def test_case_report_contents(case1):
     for f in ("report.html", "report.md", "case_summary.json", "K.json", "K.reduced.json",
               "root_locus.png", "steps.png", "envelope.png"):
         assert (out / f).is_file(), f
-    assert json.loads((out / "case_summary.json").read_text())["case"] == 1
+    saved = json.loads((out / "case_summary.json").read_text())
+    assert saved["case"] == 1
+    assert [w["code"] for w in saved["warnings"]] == ["incompressible-mach"]
+    assert "## Warnings" in (out / "report.md").read_text()
     assert all(not v["cached"] for v in s["stages"].values())
     d, a = s["design"], s["analysis"]
     assert d["reduced_states"] == 14 and d["reduced_closed_loop_stable"]
@@ -66,12 +73,14 @@ def test_case_report_contents(case1):
 def test_cached_rerun_is_identical_and_redraws(case1):
     root, cache, s = case1
     env = dict(os.environ)
-    again = run_case(1, root / "redrawn", grid=QUICK, cache=cache, jobs=2)
+    with pytest.warns(AsecliWarning, match="incompressible"):
+        again = run_case(1, root / "redrawn", grid=QUICK, cache=cache, jobs=2)
     assert dict(os.environ) == env      # the workers' thread settings stay in the workers
     assert all(v["cached"] for v in again["stages"].values())
     assert _numbers(again) == _numbers(s)
     assert (root / "redrawn" / "report.html").is_file()
-    forced = run_case(1, None, grid=QUICK, cache=StageCache(cache.root, force=True))
+    with pytest.warns(AsecliWarning, match="incompressible"):
+        forced = run_case(1, None, grid=QUICK, cache=StageCache(cache.root, force=True))
     assert not any(v["cached"] for v in forced["stages"].values())
     assert _numbers(forced) == _numbers(s)
 
@@ -85,7 +94,8 @@ def test_changed_case_file_is_recomputed(case1, tmp_path):
     assert "reduced_order = 14" in text
     path = tmp_path / "cases" / "case01.toml"
     path.write_text(text.replace("reduced_order = 14", "reduced_order = 15"))
-    other = run_case(path, None, grid=QUICK, cache=cache)
+    with pytest.warns(AsecliWarning, match="incompressible"):
+        other = run_case(path, None, grid=QUICK, cache=cache)
     assert not other["stages"]["design"]["cached"]
     assert other["design"]["reduced_states"] == 15
     # the full-order design is the same synthesis, so γ is unchanged

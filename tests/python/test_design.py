@@ -128,8 +128,9 @@ def test_narrow_unstable_window_is_found():
 
 def test_adaptive_scans_find_the_narrow_window_as_the_uniform_ones():
     # Case 11's window (about [-25, -14] kPa in ±700 kPa) with the adaptive scans (up to
-    # 16 uniform steps of 1750 Pa at once) and with the uniform ones: same limits, and the
-    # adaptive μ-method evaluates fewer points.
+    # ADAPTIVE_MAX_STRIDE uniform steps of 1750 Pa at once, several times the window's
+    # width) and with the uniform ones: same limits, and the adaptive μ-method evaluates
+    # fewer points.
     case = load_case(bundled_case(11))
     K = design_controller(case).reduced
     U, q0 = case.design.speed, case.design.q

@@ -62,7 +62,8 @@ def test_limits_match_a_numpy_scan(loop1):
     assert f(q0) < 0
     ref = {}
     for side, end in (("upper", RANGE[1]), ("lower", RANGE[0])):
-        hit = _crossings(f, np.linspace(q0, end, an.SCAN_POINTS + 1), 0.01, first_only=True)
+        # Refined far below the searches' 0.01 Pa, so each is held to its own guarantee.
+        hit = _crossings(f, np.linspace(q0, end, an.SCAN_POINTS + 1), 1e-6, first_only=True)
         assert hit, side
         q = hit[0][0]
         ev = np.linalg.eigvals(np.asarray(_closed(eng, K, U, q).A))
@@ -74,9 +75,9 @@ def test_limits_match_a_numpy_scan(loop1):
     assert not p.unstable_at_design and not mu.unstable_at_design
     for side in ("upper", "lower"):
         q, fz = ref[side]
-        # Same grid, same bisection: the same limit up to round-off of the eigenvalues.
-        assert getattr(p, side).q == pytest.approx(q, abs=1e-6)
-        assert getattr(p, side).frequency_hz == pytest.approx(fz, rel=1e-7)
+        # Same grid, Brent to half the 0.01 Pa tolerance: within 0.005 Pa of the root.
+        assert abs(getattr(p, side).q - q) <= 0.005
+        assert getattr(p, side).frequency_hz == pytest.approx(fz, rel=1e-6)
         # The adaptive scan (the default) brackets the same crossing on its own points.
         assert abs(getattr(pa, side).q - q) <= 0.01
         assert getattr(pa, side).frequency_hz == pytest.approx(fz, rel=1e-6)

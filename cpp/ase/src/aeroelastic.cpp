@@ -146,6 +146,7 @@ DqLft AeroelasticModel::dq_lft(double U, double q0) const {
     DqLft lft;
     lft.speed = U;
     lft.q0 = q0;
+    lft.structural_mass = mass();
     StateSpace& P = lft.P;
     P.A = Eigen::MatrixXd::Zero(n, n);
     P.A.block(0, 2, 2, 2).setIdentity();

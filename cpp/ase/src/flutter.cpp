@@ -9,6 +9,7 @@
 
 #include "ase/atmosphere.hpp"
 #include "ase/errors.hpp"
+#include "dq_response.hpp"
 #include "parallel.hpp"
 #include "root_find.hpp"
 #include "spectral_abscissa.hpp"
@@ -23,13 +24,13 @@ void check_options(const SearchOptions& o) {
     require(o.max_stride >= 1, "max_stride", o.max_stride, ">= 1");
 }
 
-// Crossing data from one eigen-decomposition: critical eigenvalue and its mode label.
-Crossing describe(const Eigen::MatrixXd& A, const std::vector<std::string>& names) {
-    const ModalDecomposition md = modal_decomposition(A, names);
-    const Eigen::Index k = critical_index(md.eigenvalues);
+// Crossing data at a root: the critical eigenvalue and its mode label.
+Crossing describe(const Eigen::MatrixXd& A, const std::vector<std::string>& names,
+                  const Eigen::Matrix2d& mass) {
+    const CriticalMode cm = critical_mode(A, names, mass);
     Crossing c;
-    c.eigenvalue = md.eigenvalues[k];
-    c.mode = md.labels[k];
+    c.eigenvalue = cm.eigenvalue;
+    c.mode = cm.label;
     c.frequency_hz = frequency_hz(c.eigenvalue);
     return c;
 }
@@ -37,11 +38,11 @@ Crossing describe(const Eigen::MatrixXd& A, const std::vector<std::string>& name
 // Eigenvalues along a sweep, computed in parallel, tracked in order.
 template <class MatrixAt>
 Sweep tracked_sweep(const std::string& parameter, const std::vector<double>& values,
-                    MatrixAt matrix_at, const Progress& progress) {
+                    MatrixAt matrix_at, const Eigen::Matrix2d& mass, const Progress& progress) {
     const int n = static_cast<int>(values.size());
     if (n < 1) throw InvalidInput(parameter + " sweep needs at least one point");
     const StateSpace first = matrix_at(values[0]);
-    ModeTracker tracker(first.states);
+    ModeTracker tracker(first.states, mass);
     tracker.add(values[0], first.A);
     std::vector<Eigen::VectorXcd> ev(n);
     detail::parallel_for(
@@ -61,82 +62,18 @@ Sweep p_sweep_q(const DqLft& lft, const std::vector<double>& q_values, const Pro
         s.A = lft.closed_a(q - lft.q0);
         s.states = lft.P.states;
         return s;
-    }, progress);
+    }, lft.structural_mass, progress);
 }
 
 Sweep p_sweep_speed(const AeroelasticModel& model, double density,
                     const std::vector<double>& speeds, const Progress& progress) {
     require(std::isfinite(density) && density >= 0, "density [kg/m^3]", density, ">= 0");
     return tracked_sweep("speed", speeds,
-                         [&](double U) { return model.state_space(U, density); }, progress);
+                         [&](double U) { return model.state_space(U, density); }, model.mass(),
+                         progress);
 }
 
 namespace {
-
-// M(jω) = C1 (jωI − A)^-1 B1 + D11 of the δq channel, from A's Hessenberg form computed
-// once: A = Q H Qᵀ, so each frequency costs one O(n²) elimination of (jωI − H) (one
-// subdiagonal, partial pivoting between neighbouring rows) instead of an O(n³) LU.
-class DqChannelResponse {
-public:
-    explicit DqChannelResponse(const StateSpace& P) : n_(P.n_states()) {
-        if (!P.A.allFinite()) throw NumericalError("system matrix has non-finite entries");
-        const Eigen::HessenbergDecomposition<Eigen::MatrixXd> hd(P.A);
-        H_ = hd.matrixH();
-        const Eigen::MatrixXd Q = hd.matrixQ();
-        B_ = (Q.transpose() * P.B.leftCols(2)).cast<std::complex<double>>();
-        C_ = (P.C.topRows(2).leftCols(n_) * Q).cast<std::complex<double>>();
-        D_ = P.D.topLeftCorner(2, 2).cast<std::complex<double>>();
-        T_.resize(n_, n_);
-        X_.resize(n_, 2);
-        Y_.resize(n_, 2);
-        swapped_.resize(n_);
-        multiplier_.resize(n_);
-    }
-
-    Eigen::Matrix2cd operator()(double w) {
-        factor(w);
-        X_ = B_;
-        solve(X_);
-        return C_ * X_ + D_;
-    }
-
-    // M(jω) and dM/dω = −j C1 (jωI − A)^-2 B1.
-    std::pair<Eigen::Matrix2cd, Eigen::Matrix2cd> with_derivative(double w) {
-        factor(w);
-        X_ = B_;
-        solve(X_);
-        Y_ = X_;
-        solve(Y_);
-        return {C_ * X_ + D_, std::complex<double>(0.0, -1.0) * (C_ * Y_)};
-    }
-
-private:
-    void factor(double w) {
-        T_ = (-H_).cast<std::complex<double>>();
-        T_.diagonal().array() += std::complex<double>(0.0, w);
-        for (Eigen::Index k = 0; k + 1 < n_; ++k) {
-            swapped_[k] = std::abs(T_(k + 1, k)) > std::abs(T_(k, k));
-            if (swapped_[k]) T_.row(k).tail(n_ - k).swap(T_.row(k + 1).tail(n_ - k));
-            multiplier_[k] = T_(k + 1, k) == 0.0 ? 0.0 : T_(k + 1, k) / T_(k, k);
-            if (multiplier_[k] != 0.0)
-                T_.row(k + 1).tail(n_ - k - 1) -= multiplier_[k] * T_.row(k).tail(n_ - k - 1);
-        }
-    }
-    void solve(Eigen::MatrixXcd& X) const {
-        for (Eigen::Index k = 0; k + 1 < n_; ++k) {
-            if (swapped_[k]) X.row(k).swap(X.row(k + 1));
-            if (multiplier_[k] != 0.0) X.row(k + 1) -= multiplier_[k] * X.row(k);
-        }
-        T_.triangularView<Eigen::Upper>().solveInPlace(X);
-    }
-
-    Eigen::Index n_;
-    Eigen::MatrixXd H_;
-    Eigen::MatrixXcd B_, C_, T_, X_, Y_;
-    Eigen::Matrix2cd D_;
-    std::vector<char> swapped_;
-    Eigen::VectorXcd multiplier_;
-};
 
 // M(jω) of the δq channel in modal form, D11 + Σ_i (C1 x_i)(y_iᴴ B1) / (jω − λ_i) from one
 // eigen-decomposition of A: O(n) per frequency. Built only when every eigenvalue is well
@@ -152,27 +89,43 @@ public:
         const Eigen::PartialPivLU<Eigen::MatrixXcd> lu(X);
         const Eigen::MatrixXcd Y = lu.inverse();
         if (!Y.allFinite() || Y.rowwise().norm().maxCoeff() > 1e8) return std::nullopt;
+        const Eigen::MatrixXcd c = P.C.topRows(2).cast<std::complex<double>>() * X;
+        const Eigen::MatrixXcd b = Y * P.B.leftCols(2).cast<std::complex<double>>();
         ModalDqResponse m;
-        m.lambda_ = es.eigenvalues();
-        m.c_ = P.C.topRows(2).cast<std::complex<double>>() * X;
-        m.b_ = Y * P.B.leftCols(2).cast<std::complex<double>>();
-        m.d_ = P.D.topLeftCorner(2, 2).cast<std::complex<double>>();
+        m.lambda_re_ = es.eigenvalues().real();
+        m.lambda_im_ = es.eigenvalues().imag();
+        for (int e = 0; e < 4; ++e) {
+            // Residue of entry (e / 2, e % 2): (C1 x_i)(y_iᴴ B1) for every mode i.
+            const Eigen::VectorXcd r = c.row(e / 2).transpose().cwiseProduct(b.col(e % 2));
+            m.residue_re_[e] = r.real();
+            m.residue_im_[e] = r.imag();
+            m.d_[e] = P.D(e / 2, e % 2);
+        }
         return m;
     }
 
+    // Real arithmetic on per-mode arrays: 1/(jω − λ_i) as a conjugate over a modulus
+    // (no library complex division, whose inf/NaN care dominates a 2x2 sum).
     Eigen::Matrix2cd operator()(double w) const {
-        Eigen::Matrix2cd M = d_;
-        const std::complex<double> jw(0.0, w);
-        for (Eigen::Index i = 0; i < lambda_.size(); ++i)
-            M.noalias() += (1.0 / (jw - lambda_[i])) * (c_.col(i) * b_.row(i));
+        double re[4] = {d_[0], d_[1], d_[2], d_[3]}, im[4] = {0, 0, 0, 0};
+        for (Eigen::Index i = 0; i < lambda_re_.size(); ++i) {
+            const double x = -lambda_re_[i], y = w - lambda_im_[i];
+            const double inv = 1.0 / (x * x + y * y), sr = x * inv, si = -y * inv;
+            for (int e = 0; e < 4; ++e) {
+                const double rr = residue_re_[e][i], ri = residue_im_[e][i];
+                re[e] += sr * rr - si * ri;
+                im[e] += sr * ri + si * rr;
+            }
+        }
+        Eigen::Matrix2cd M;
+        for (int e = 0; e < 4; ++e) M(e / 2, e % 2) = {re[e], im[e]};
         return M;
     }
 
 private:
-    Eigen::VectorXcd lambda_;
-    Eigen::Matrix<std::complex<double>, 2, Eigen::Dynamic> c_;
-    Eigen::Matrix<std::complex<double>, Eigen::Dynamic, 2> b_;
-    Eigen::Matrix2cd d_;
+    Eigen::VectorXd lambda_re_, lambda_im_;
+    std::array<Eigen::VectorXd, 4> residue_re_, residue_im_;
+    std::array<double, 4> d_{};
 };
 
 // The flutter root of mu_search's bracket followed from the critical eigenvalue at the
@@ -181,36 +134,17 @@ private:
 // certified by the spectral abscissa (full eigenvalues) on both sides within tol/2.
 // nullopt where the start is a real eigenvalue (ω = 0 makes the Jacobian singular),
 // Newton leaves the bracket or stalls, or the certificate fails: Brent then decides.
-std::optional<double> newton_flutter_root(const DqLft& lft, DqChannelResponse& M,
+std::optional<double> newton_flutter_root(const DqLft& lft, detail::DqChannelResponse& M,
                                           detail::CountedFunction& margin,
                                           const detail::Bracket& br, double tol) {
-    const double lo = std::min(br.a, br.b), hi = std::max(br.a, br.b);
-    const double x0 = std::clamp(br.a - br.fa * (br.b - br.a) / (br.fb - br.fa), lo, hi);
-    const std::complex<double> lam = critical_eigenvalue(lft.closed_a(x0 - lft.q0));
-    if (!(std::abs(lam.imag()) > 1e-6 * std::abs(lam))) return std::nullopt;
-    double d = x0 - lft.q0, w = std::abs(lam.imag());
-    bool converged = false;
-    for (int it = 0; it < 30 && !converged; ++it) {
-        const auto [Mw, dM] = M.with_derivative(w);
-        const std::complex<double> tr = Mw.trace(), det = Mw.determinant();
-        const std::complex<double> ddet = dM(0, 0) * Mw(1, 1) + Mw(0, 0) * dM(1, 1) -
-                                          dM(0, 1) * Mw(1, 0) - Mw(0, 1) * dM(1, 0);
-        const std::complex<double> F = 1.0 - d * tr + d * d * det;
-        const std::complex<double> Fd = -tr + 2.0 * d * det;
-        const std::complex<double> Fw = -d * dM.trace() + d * d * ddet;
-        const double J = Fd.real() * Fw.imag() - Fw.real() * Fd.imag();
-        if (!(std::abs(J) > 0)) return std::nullopt;
-        const double dd = -(F.real() * Fw.imag() - Fw.real() * F.imag()) / J;
-        const double dw = -(Fd.real() * F.imag() - F.real() * Fd.imag()) / J;
-        d += dd;
-        w += dw;
-        if (!std::isfinite(d) || !std::isfinite(w) || lft.q0 + d < lo || lft.q0 + d > hi)
-            return std::nullopt;
-        converged = std::abs(dd) <= 1e-3 * tol;
-    }
-    if (!converged) return std::nullopt;
+    const auto root = detail::newton_in_bracket(lft, M, br, 1e-3 * tol);
+    if (!root) return std::nullopt;
+    const double d = root->delta;
     const double x = lft.q0 + d, toward_start = br.a < br.b ? -0.5 * tol : 0.5 * tol;
-    if (!(margin(x + toward_start) < 0 && margin(x - toward_start) >= 0)) return std::nullopt;
+    // The start side keeps the sign of f(a), the far side that of f(b).
+    if ((margin(x + toward_start) < 0) != (br.fa < 0) ||
+        (margin(x - toward_start) < 0) != (br.fb < 0))
+        return std::nullopt;
     return x;
 }
 
@@ -226,7 +160,7 @@ SearchResult mu_search(const DqLft& lft, double q_lo, double q_hi, const SearchO
     detail::SpectralAbscissa abscissa;
     detail::CountedFunction margin([&](double q) { return abscissa(lft.closed_a(q - lft.q0)); });
     auto crossing = [&](double q) {
-        Crossing c = describe(lft.closed_a(q - lft.q0), lft.P.states);
+        Crossing c = describe(lft.closed_a(q - lft.q0), lft.P.states, lft.structural_mass);
         c.value = c.q = q;
         c.delta_q = q - lft.q0;
         c.speed = lft.speed;
@@ -239,7 +173,7 @@ SearchResult mu_search(const DqLft& lft, double q_lo, double q_hi, const SearchO
     };
     if (o.algorithm != SearchAlgorithm::Newton)
         return detail::two_sided_search(margin, lft.q0, q_lo, q_hi, o, crossing, reach);
-    std::optional<DqChannelResponse> M;  // built at the first bracket
+    std::optional<detail::DqChannelResponse> M;  // built at the first bracket
     return detail::two_sided_search(margin, lft.q0, q_lo, q_hi, o, crossing,
                                     [&](const detail::Bracket& b) {
         if (!M) M.emplace(lft.P);
@@ -264,7 +198,7 @@ SearchResult q_search_rebuild(const AeroelasticModel& model, double U, double q0
     detail::CountedFunction margin([&](double q) { return max_real_part(system(q).A); });
     return detail::two_sided_search(margin, q0, q_lo, q_hi, o, [&](double q) {
         const StateSpace ss = system(q);
-        Crossing c = describe(ss.A, ss.states);
+        Crossing c = describe(ss.A, ss.states, model.mass());
         c.value = c.q = q;
         c.delta_q = q - q0;
         c.speed = U;
@@ -285,7 +219,7 @@ SearchResult speed_search(const AeroelasticModel& model, double rho, double U0, 
         [&](double U) { return max_real_part(model.state_space(U, rho).A); });
     return detail::two_sided_search(margin, U0, U_lo, U_hi, o, [&](double U) {
         const StateSpace ss = model.state_space(U, rho);
-        Crossing c = describe(ss.A, ss.states);
+        Crossing c = describe(ss.A, ss.states, model.mass());
         c.value = c.speed = U;
         c.q = 0.5 * rho * U * U;
         return c;
@@ -295,7 +229,7 @@ SearchResult speed_search(const AeroelasticModel& model, double rho, double U0, 
 RealMuPeaks real_mu_peaks(const DqLft& lft, const std::vector<double>& omegas) {
     require(omegas.size() >= 2, "number of frequencies", static_cast<double>(omegas.size()), ">= 2");
     std::optional<ModalDqResponse> modal = ModalDqResponse::build(lft.P);
-    std::optional<DqChannelResponse> hessenberg;
+    std::optional<detail::DqChannelResponse> hessenberg;
     if (!modal) hessenberg.emplace(lft.P);
     auto M_of = [&](double w) { return modal ? (*modal)(w) : (*hessenberg)(w); };
     auto eig2 = [](const Eigen::Matrix2cd& M) {

@@ -54,7 +54,7 @@ KeqScan DescribingFunctionLco::scan(int points) const {
     for (int i = 0; i < points; ++i) {
         const double k = std::max(k_full * i / (points - 1), 1e-9 * k_full);
         const StateSpace ss = model_.with_pitch_stiffness(k).state_space(speed_, density_);
-        if (!tracker) tracker.emplace(ss.states);
+        if (!tracker) tracker.emplace(ss.states, model_.mass());
         tracker->add(k, ss.A);
         out.k_eq.push_back(k_full * i / (points - 1));
         out.max_real_part.push_back(max_real_part(ss.A));

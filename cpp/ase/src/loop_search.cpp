@@ -88,15 +88,14 @@ SearchResult loop_q_search_rebuild(const ControlLoop& loop, double U, double q0,
     };
     return detail::two_sided_search(margin, q0, q_lo, q_hi, o, [&](double q) {
         const DqLft l = loop.lft(U, q);
-        const ModalDecomposition md = modal_decomposition(l.P.A, l.P.states);
-        const Eigen::Index k = critical_index(md.eigenvalues);
+        const CriticalMode cm = critical_mode(l.P.A, l.P.states, l.structural_mass);
         Crossing c;
         c.value = c.q = q;
         c.delta_q = q - q0;
         c.speed = U;
-        c.eigenvalue = md.eigenvalues[k];
+        c.eigenvalue = cm.eigenvalue;
         c.frequency_hz = frequency_hz(c.eigenvalue);
-        c.mode = md.labels[k];
+        c.mode = cm.label;
         return c;
     }, reach);
 }

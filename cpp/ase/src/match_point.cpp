@@ -5,7 +5,9 @@
 
 #include "ase/atmosphere.hpp"
 #include "ase/errors.hpp"
+#include "dq_response.hpp"
 #include "root_find.hpp"
+#include "spectral_abscissa.hpp"
 
 namespace ase {
 namespace {
@@ -46,6 +48,12 @@ MatchPoint at_altitude(const AeroelasticModel& model, double h, const Crossing& 
     return p;
 }
 
+// What one iterate's μ-search (or followed root) says at its airspeed.
+struct FlutterAt {
+    bool unstable_at_start = false;
+    std::optional<Crossing> upper;
+};
+
 }  // namespace
 
 std::optional<Crossing> flutter_q(const AeroelasticModel& model, double U, double q_hi,
@@ -72,12 +80,75 @@ std::optional<MatchPoint> match_point_iterative(const AeroelasticModel& model, d
     // finds nothing up to that air looks further; only an iterate at the bottom of the
     // range decides "none".
     const double q_bottom = q_atmosphere(o.altitude_lo, M);
-    const auto search = [&](const DqLft& lft, double q) {
-        if (q < q_bottom) {
-            const SearchResult r = mu_search(lft, q, q_bottom, o.search);
-            if (r.unstable_at_start || r.upper) return r;
+    const auto q_top = [&](double q) { return 10.0 * std::max(q, q_bottom); };
+    // The flutter root is followed from iterate to iterate by Newton's method from the
+    // previous root (a Hessenberg reduction and a few O(n²) solves instead of a bracketing
+    // scan of full eigen-decompositions), seeded by a scan without certificate or mode
+    // label. Seeded and followed roots only choose the next iterate: the iterate that ends
+    // the iteration is decided by a full μ-search, which also takes over for good where it
+    // disagrees (another mode first, an unstable start). With Newton as the search's
+    // algorithm only: any other runs the full μ-search at every iterate.
+    bool follow = o.search.algorithm == SearchAlgorithm::Newton;
+    std::optional<detail::DqRoot> root;  // the last flutter root, as absolute (q, ω)
+    const auto searched = [&](const DqLft& lft, double q) {
+        SearchResult r;
+        if (q < q_bottom) r = mu_search(lft, q, q_bottom, o.search);
+        if (q >= q_bottom || !(r.unstable_at_start || r.upper))
+            r = mu_search(lft, q, q_top(q), o.search);
+        if (r.upper) root = detail::DqRoot{r.upper->q, std::abs(r.upper->eigenvalue.imag())};
+        return FlutterAt{r.unstable_at_start, r.upper};
+    };
+    const auto found = [&](const DqLft& lft, double q, const detail::DqRoot& r) {
+        root = detail::DqRoot{q + r.delta, r.omega};
+        Crossing c;
+        c.value = c.q = q + r.delta;
+        c.delta_q = r.delta;
+        c.speed = lft.speed;
+        c.frequency_hz = r.omega / (2.0 * M_PI);
+        return FlutterAt{r.delta <= 0, c};
+    };
+    const auto seeded = [&](const DqLft& lft, double q) -> std::optional<FlutterAt> {
+        detail::SpectralAbscissa abscissa;
+        detail::CountedFunction margin([&](double x) { return abscissa(lft.closed_a(x - q)); });
+        const double f0 = margin(q);
+        if (f0 >= 0) return FlutterAt{true, std::nullopt};
+        for (const double end : {q_bottom, q_top(q)}) {  // the ranges of `searched`
+            if (end <= q) continue;
+            const auto bracket = detail::scan_first_crossing(margin, q, f0, end,
+                                                             o.search.scan_points, false)
+                                     .first;
+            if (!bracket) continue;
+            detail::DqChannelResponse Mq(lft.P);
+            const auto r =
+                detail::newton_in_bracket(lft, Mq, *bracket, 1e-3 * o.search.tolerance);
+            return r ? std::optional<FlutterAt>(found(lft, q, *r)) : std::nullopt;
         }
-        return mu_search(lft, q, 10.0 * std::max(q, q_bottom), o.search);
+        return std::nullopt;  // no bracket: the full search decides
+    };
+    const auto followed = [&](const DqLft& lft, double q) -> std::optional<FlutterAt> {
+        if (!follow) return std::nullopt;
+        if (!root) return seeded(lft, q);
+        detail::DqChannelResponse Mq(lft.P);
+        const auto r = detail::newton_dq_root(Mq, root->delta - q, root->omega, -q,
+                                              q_top(q) - q, 1e-3 * o.search.tolerance);
+        return r ? std::optional<FlutterAt>(found(lft, q, *r)) : std::nullopt;
+    };
+    enum class Step { relax, to_bottom, none, converged, next };
+    struct Decision {
+        Step step;
+        double h_next = 0;
+    };
+    const auto decide = [&](const FlutterAt& f, double h, double U) {
+        if (f.unstable_at_start) return Decision{Step::relax};
+        const double rho_next = f.upper ? 2.0 * f.upper->q / (U * U) : INFINITY;
+        if (rho_next > rho_max)  // flutter-free down to the densest air, from the bottom
+            return Decision{h <= o.altitude_lo ? Step::none : Step::to_bottom};
+        const double h_next = altitude_from_density(rho_next);
+        const double U_next = M * isa(h_next).speed_of_sound;
+        const bool done =
+            std::abs(U_next - U) <= o.relative_tolerance * U &&
+            std::abs(h_next - h) <= std::max(o.tolerance, o.relative_tolerance * std::abs(h));
+        return Decision{done ? Step::converged : Step::next, h_next};
     };
     std::vector<double> history;
     std::optional<double> h_prev;  // last stable iterate
@@ -86,33 +157,40 @@ std::optional<MatchPoint> match_point_iterative(const AeroelasticModel& model, d
         history.push_back(h);
         const AtmosphereState atm = isa(h);
         const double U = M * atm.speed_of_sound, q = 0.5 * atm.density * U * U;
-        const SearchResult r = search(model.dq_lft(U, q), q);
-        if (r.unstable_at_start) {
+        const DqLft lft = model.dq_lft(U, q);
+        const std::optional<FlutterAt> tracked = followed(lft, q);
+        FlutterAt f = tracked ? *tracked : searched(lft, q);
+        Decision d = decide(f, h, U);
+        if (tracked && (d.step == Step::none || d.step == Step::converged)) {
+            f = searched(lft, q);
+            if (f.unstable_at_start || !f.upper || !tracked->upper ||
+                std::abs(f.upper->q - tracked->upper->q) > 10.0 * o.search.tolerance)
+                follow = false;
+            d = decide(f, h, U);
+        }
+        switch (d.step) {
+        case Step::relax:
             // Past flutter here: step back towards the last stable iterate (or upwards).
             h = h_prev ? *h_prev + o.relaxation * (h - *h_prev)
                        : h + (1.0 - o.relaxation) * (o.altitude_hi - h);
-            continue;
-        }
-        const bool at_bottom = h <= o.altitude_lo;
-        const double rho_next = r.upper ? 2.0 * r.upper->q / (U * U) : INFINITY;
-        if (rho_next > rho_max) {
-            if (at_bottom) return std::nullopt;  // flutter-free down to the densest air
+            break;
+        case Step::none: return std::nullopt;
+        case Step::to_bottom:
             h_prev = h;
             h = o.altitude_lo;
-            continue;
-        }
-        const double h_next = altitude_from_density(rho_next);
-        const double U_next = M * isa(h_next).speed_of_sound;
-        if (std::abs(U_next - U) <= o.relative_tolerance * U &&
-            std::abs(h_next - h) <= std::max(o.tolerance, o.relative_tolerance * std::abs(h))) {
-            MatchPoint p = at_altitude(model, h_next, *r.upper, "iteration");
+            break;
+        case Step::converged: {
+            MatchPoint p = at_altitude(model, d.h_next, *f.upper, "iteration");
             p.history = std::move(history);
-            p.history.push_back(h_next);
+            p.history.push_back(d.h_next);
             p.iterations = it;
             return p;
         }
-        h_prev = h;
-        h = std::min(h_next, o.altitude_hi);
+        case Step::next:
+            h_prev = h;
+            h = std::min(d.h_next, o.altitude_hi);
+            break;
+        }
     }
     std::ostringstream msg;
     msg << "match-point iteration at M " << M << " did not converge in " << o.max_iterations

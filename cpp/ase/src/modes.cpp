@@ -53,10 +53,55 @@ double damping_ratio(std::complex<double> lambda) {
     return r == 0.0 ? 0.0 : -lambda.real() / r;
 }
 
-ModalDecomposition modal_decomposition(const Eigen::MatrixXd& A,
-                                       const std::vector<std::string>& names) {
+namespace {
+
+void check_names(const Eigen::MatrixXd& A, const std::vector<std::string>& names) {
     if (static_cast<Eigen::Index>(names.size()) != A.rows())
         throw InvalidInput("modal_decomposition: state names do not match the matrix size");
+}
+
+// Label of the mode with eigenvalue lambda from its right eigenvector v and the entries
+// w of its left one (as a row of V⁻¹; any common scaling of either).
+std::string mode_label(std::complex<double> lambda, const Eigen::VectorXcd& v,
+                       const Eigen::VectorXcd& w, const std::vector<std::string>& names,
+                       const Eigen::Matrix2d& mass) {
+    // Aerodynamic lag states have real poles, so an oscillatory mode is a structural
+    // (or actuator/controller) mode even when its energy sits mostly in the lags, as
+    // in supersonic pitch flutter with a dozen lag states: label it by the rest.
+    const bool oscillatory = std::abs(lambda.imag()) > 1e-9 * std::abs(lambda);
+    std::vector<std::pair<std::string, double>> share;
+    for (Eigen::Index i = 0; i < v.size(); ++i) {
+        const std::string g = group_of(names[i]);
+        if (oscillatory && g == "aero") continue;
+        const double p = std::abs(w[i] * v[i]);
+        auto it = std::find_if(share.begin(), share.end(), [&](auto& s) { return s.first == g; });
+        if (it == share.end()) share.emplace_back(g, p);
+        else it->second += p;
+    }
+    std::string label =
+        std::max_element(share.begin(), share.end(),
+                         [](auto& x, auto& y) { return x.second < y.second; })->first;
+    const auto h_dot = std::find(names.begin(), names.end(), "h_dot");
+    const auto a_dot = std::find(names.begin(), names.end(), "alpha_dot");
+    const bool by_energy = !mass.isZero() && h_dot != names.end() && a_dot != names.end();
+    if (by_energy && (label == "plunge" || label == "pitch")) {
+        // Participation factors say which states set the eigenvalue (a sensitivity),
+        // not which DOF moves; the kinetic energy is the physical measure of that.
+        const Eigen::Vector2cd vel(v[h_dot - names.begin()], v[a_dot - names.begin()]);
+        const Eigen::Vector2cd Mv = mass.cast<std::complex<double>>() * vel;
+        const double e_h = (std::conj(vel[0]) * Mv[0]).real();
+        const double e_a = (std::conj(vel[1]) * Mv[1]).real();
+        label = e_h >= e_a ? "plunge" : "pitch";
+    }
+    return label;
+}
+
+}  // namespace
+
+ModalDecomposition modal_decomposition(const Eigen::MatrixXd& A,
+                                       const std::vector<std::string>& names,
+                                       const Eigen::Matrix2d& mass) {
+    check_names(A, names);
     Eigen::EigenSolver<Eigen::MatrixXd> es(A, true);
     if (es.info() != Eigen::Success) throw NumericalError("eigenvalue computation did not converge");
     const Eigen::MatrixXcd V = es.eigenvectors();
@@ -64,36 +109,48 @@ ModalDecomposition modal_decomposition(const Eigen::MatrixXd& A,
     const Eigen::MatrixXcd W = lu.inverse();  // rows: left eigenvectors
     ModalDecomposition out;
     out.eigenvalues = es.eigenvalues();
-    for (Eigen::Index k = 0; k < A.rows(); ++k) {
-        // Aerodynamic lag states have real poles, so an oscillatory mode is a structural
-        // (or actuator/controller) mode even when its energy sits mostly in the lags, as
-        // in supersonic pitch flutter with a dozen lag states: label it by the rest.
-        const bool oscillatory =
-            std::abs(out.eigenvalues[k].imag()) > 1e-9 * std::abs(out.eigenvalues[k]);
-        std::vector<std::pair<std::string, double>> share;
-        for (Eigen::Index i = 0; i < A.rows(); ++i) {
-            const std::string g = group_of(names[i]);
-            if (oscillatory && g == "aero") continue;
-            const double p = std::abs(W(k, i) * V(i, k));
-            auto it = std::find_if(share.begin(), share.end(), [&](auto& s) { return s.first == g; });
-            if (it == share.end()) share.emplace_back(g, p);
-            else it->second += p;
-        }
+    for (Eigen::Index k = 0; k < A.rows(); ++k)
         out.labels.push_back(
-            std::max_element(share.begin(), share.end(),
-                             [](auto& x, auto& y) { return x.second < y.second; })->first);
-    }
+            mode_label(out.eigenvalues[k], V.col(k), W.row(k).transpose(), names, mass));
     return out;
 }
 
-ModeTracker::ModeTracker(std::vector<std::string> names) : names_(std::move(names)) {}
+CriticalMode critical_mode(const Eigen::MatrixXd& A, const std::vector<std::string>& names,
+                           const Eigen::Matrix2d& mass) {
+    check_names(A, names);
+    const Eigen::VectorXcd ev = eigenvalues(A);
+    CriticalMode out;
+    out.eigenvalue = ev[critical_index(ev)];
+    // Two steps of inverse iteration with a shift just off the eigenvalue (so the
+    // factorisation is not exactly singular) give its right eigenvector x and, through the
+    // same factors, its left one y (yᴴ A = λ yᴴ; the row of V⁻¹ is yᴴ up to scale).
+    const std::complex<double> shift =
+        out.eigenvalue + 1e-10 * (1.0 + std::abs(out.eigenvalue));
+    Eigen::MatrixXcd S = A.cast<std::complex<double>>();
+    S.diagonal().array() -= shift;
+    const Eigen::PartialPivLU<Eigen::MatrixXcd> lu(S);
+    const Eigen::Index n = A.rows();
+    // A fixed start with every component non-zero and no symmetry.
+    Eigen::VectorXcd x = Eigen::VectorXcd::LinSpaced(n, 1.0, 2.0), y = x;
+    for (int step = 0; step < 2; ++step) {
+        x = lu.solve(x).normalized();
+        y = lu.adjoint().solve(y).normalized();
+    }
+    if (!x.allFinite() || !y.allFinite())
+        throw NumericalError("critical mode: inverse iteration did not give an eigenvector");
+    out.label = mode_label(out.eigenvalue, x, y.conjugate(), names, mass);
+    return out;
+}
+
+ModeTracker::ModeTracker(std::vector<std::string> names, const Eigen::Matrix2d& mass)
+    : names_(std::move(names)), mass_(mass) {}
 
 void ModeTracker::add(double value, const Eigen::MatrixXd& A) {
     if (!tracks_.empty()) {
         add_eigenvalues(value, eigenvalues(A));
         return;
     }
-    const ModalDecomposition md = modal_decomposition(A, names_);
+    const ModalDecomposition md = modal_decomposition(A, names_, mass_);
     labels_ = md.labels;
     tracks_.resize(md.eigenvalues.size());
     for (Eigen::Index i = 0; i < md.eigenvalues.size(); ++i) tracks_[i].push_back(md.eigenvalues[i]);

@@ -17,7 +17,7 @@ std::vector<std::pair<double, std::string>> structural_modes(const AeroelasticMo
     Eigen::MatrixXd A = Eigen::MatrixXd::Zero(4, 4);
     A.topRightCorner(2, 2).setIdentity();
     A.bottomLeftCorner(2, 2) = -m.mass().inverse() * m.stiffness();
-    const ModalDecomposition md = modal_decomposition(A, {"h", "alpha", "h_dot", "alpha_dot"});
+    const ModalDecomposition md = modal_decomposition(A, {"h", "alpha", "h_dot", "alpha_dot"}, m.mass());
     std::vector<std::pair<double, std::string>> out;
     for (Eigen::Index i = 0; i < 4; ++i)
         if (md.eigenvalues[i].imag() > 0) out.emplace_back(md.eigenvalues[i].imag(), md.labels[i]);
@@ -166,9 +166,24 @@ SearchResult pk_flutter(const AeroelasticModel& m, bool vary_speed, double fixed
     });
 }
 
+namespace {
+
+// Whether the p-k roots at the start point have a non-negative real part: the k-method
+// finds every g = 0 crossing whatever its direction, so the start's stability comes from here.
+bool pk_unstable_at(const AeroelasticModel& m, bool vary_speed, double fixed, double start) {
+    const auto roots = vary_speed ? pk_roots(m, start, fixed)
+                                  : pk_roots(m, fixed, 2.0 * start / (fixed * fixed));
+    for (const PkRoot& r : roots)
+        if (r.p.real() >= 0) return true;
+    return false;
+}
+
+}  // namespace
+
 SearchResult k_flutter(const AeroelasticModel& m, bool vary_speed, double fixed, double start,
                        double lo, double hi, const SearchOptions& o) {
     check_range(fixed, start, lo, hi, vary_speed);
+    const bool unstable_at_start = pk_unstable_at(m, vary_speed, fixed, start);
     const auto modes = structural_modes(m);
     const double w_min = modes.front().first, w_max = modes.back().first;
     const int points = std::max(400, 100 * o.scan_points);
@@ -205,6 +220,7 @@ SearchResult k_flutter(const AeroelasticModel& m, bool vary_speed, double fixed,
             }
         }
         SearchResult r = pick_crossings(found, start, lo, hi);
+        r.unstable_at_start = unstable_at_start;
         for (auto* c : {&r.upper, &r.lower})
             if (*c) (*c)->delta_q = (*c)->q - start;
         return r;
@@ -243,7 +259,9 @@ SearchResult k_flutter(const AeroelasticModel& m, bool vary_speed, double fixed,
             prev = cur;
         }
     }
-    return pick_crossings(found, start, lo, hi);
+    SearchResult r = pick_crossings(found, start, lo, hi);
+    r.unstable_at_start = unstable_at_start;
+    return r;
 }
 
 }  // namespace ase

@@ -68,7 +68,7 @@ std::pair<std::optional<Bracket>, int> scan_first_crossing(CountedFunction& f, d
         const double fx = f(x);
         if ((fx >= 0) != (fp >= 0)) {
             ++changes;
-            if (!first && fp < 0) first = Bracket{xp, x, fp, fx};
+            if (!first) first = Bracket{xp, x, fp, fx};
             if (first && !count_all) break;
         }
         xp = x;
@@ -109,7 +109,7 @@ std::pair<std::optional<Bracket>, int> adaptive_scan_first_crossing(
         h_cap = h_max;
         if (change) {
             ++changes;
-            if (!first && cur.margin < 0) first = Bracket{x, xn, cur.margin, next.margin};
+            if (!first) first = Bracket{x, xn, cur.margin, next.margin};
             if (first && !count_all) break;
         }
         x = xn;

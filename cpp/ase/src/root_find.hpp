@@ -36,12 +36,13 @@ double refine_root(CountedFunction& f, double a, double b, double fa, double fb,
                    SearchAlgorithm algorithm, int max_iterations);
 
 struct Bracket {
-    double a, b, fa, fb;  // f(a) < 0 <= f(b), a nearer the start
+    // f(a), f(b) of opposite signs (>= 0 counts as unstable), a nearer the start
+    double a, b, fa, fb;
 };
 
 // Scans f from x0 towards x_end on `points` equal intervals; returns the first
-// sign change (stable -> unstable) and the number of sign changes seen (the scan
-// stops at the first one unless count_all).
+// sign change (leaving the sign of f0, whichever it is) and the number of sign changes
+// seen (the scan stops at the first one unless count_all).
 std::pair<std::optional<Bracket>, int> scan_first_crossing(CountedFunction& f, double x0,
                                                            double f0, double x_end, int points,
                                                            bool count_all);
@@ -75,7 +76,8 @@ std::vector<GridCrossing> grid_sign_changes(CountedFunction& f, const std::vecto
                                             double tol, SearchAlgorithm algorithm,
                                             int max_iterations, double& f_first, double& f_last);
 
-// Both directions of a first-crossing search of margin(x) from x0 on [lo, hi].
+// Both directions of a first-crossing search of margin(x) from x0 on [lo, hi]; from an
+// unstable x0 only with o.boundary_when_unstable (else unstable_at_start, no crossings).
 // `describe` turns a root into a Crossing; `refine` turns a scan's bracket into a root.
 // With o.adaptive_scan and an evaluator `reach` (same margin, with its reach), the scans
 // are adaptive_scan_first_crossing.
@@ -93,8 +95,8 @@ SearchResult two_sided_search(CountedFunction& margin, double x0, double lo, dou
         margin.counted(v0.margin, x0);
     }
     const double f0 = adaptive ? v0.margin : margin(x0);
-    if (f0 >= 0) {
-        r.unstable_at_start = true;
+    r.unstable_at_start = f0 >= 0;
+    if (r.unstable_at_start && !o.boundary_when_unstable) {
         r.evaluations = margin.count();
         return r;
     }

@@ -7,6 +7,7 @@ need when they run, so that ``asecli --help`` stays fast.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
 
@@ -62,6 +63,8 @@ def add_command(sub, name, func, *, help, epilog=None):
     """A subcommand ``name`` of ``sub`` that runs ``func(args)``."""
     p = sub.add_parser(name, help=help, formatter_class=RAW, epilog=epilog)
     p.set_defaults(func=func)
+    p.add_argument("--strict", action="store_true",
+                   help="treat every validity warning as an error (exit 2)")
     return p
 
 
@@ -125,6 +128,8 @@ def load(path, command, altitude=None, mach=None):
     as ``asecli COMMAND: warning: ...``."""
     from ..engine.model import load_model
 
+    from ..engine.validity import model_warnings
+
     m = load_model(path)
     if m.compressible and mach is not None:
         if altitude is None:
@@ -132,8 +137,7 @@ def load(path, command, altitude=None, mach=None):
 
             raise InvalidInput("--altitude and --mach must be given together")
         m = m.at_flight(altitude, mach)
-    for w in m.warnings:
-        sys.stderr.write(f"asecli {command}: warning: {w}\n")
+    model_warnings(m)  # reported by run's warning channel
     return m
 
 
@@ -168,12 +172,12 @@ def load_case(spec: str):
 
 def emit(payload, as_json, text):
     """``payload`` as JSON (non-finite numbers refused; a dict gains the run's
-    ``"provenance"``) or ``text``, on stdout."""
+    ``"warnings"`` so far and its ``"provenance"``) or ``text``, on stdout."""
     if as_json:
         if isinstance(payload, dict):
             from ..report.provenance import collect
 
-            payload = {**payload, "provenance": collect()}
+            payload = {**payload, "warnings": list(WARNINGS), "provenance": collect()}
         print(json.dumps(payload, indent=2, allow_nan=False))
     else:
         print(text)
@@ -307,13 +311,44 @@ def claim_report_folder(a):
     return mark
 
 
+# The validity warnings ({code, message}) the running command has issued, in order.
+WARNINGS: list = []
+
+
+@contextlib.contextmanager
+def reporting_warnings(command, strict=False):
+    """Report each :class:`~asecli.errors.AsecliWarning` issued inside once, as the stderr
+    line ``asecli COMMAND: warning: ...``, and record it in :data:`WARNINGS`; with
+    ``strict`` the first one is raised instead (``run`` makes it exit 2)."""
+    import warnings
+
+    from ..errors import AsecliWarning
+
+    WARNINGS.clear()
+    default = warnings.showwarning
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        if not isinstance(message, AsecliWarning):
+            return default(message, category, filename, lineno, file, line)
+        if message.to_dict() not in WARNINGS:
+            WARNINGS.append(message.to_dict())
+            sys.stderr.write(f"asecli {command}: warning: {message.message}\n")
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error" if strict else "always", AsecliWarning)
+        warnings.showwarning = show
+        yield
+
+
 def _run_recorded(a) -> None:
-    """``a.func(a)`` with its report folder claimed and its provenance recorded."""
+    """``a.func(a)`` with its report folder claimed, its provenance recorded and its
+    validity warnings reported."""
     from ..report.provenance import recording
 
     mark = claim_report_folder(a)
     try:
-        with recording(getattr(a, "argv", ["asecli", a.command]), input_files(a)):
+        with recording(getattr(a, "argv", ["asecli", a.command]), input_files(a)), \
+                reporting_warnings(a.command, getattr(a, "strict", False)):
             a.func(a)
     finally:  # also a failed or interrupted run: its partial report is this command's
         if mark is not None:
@@ -333,13 +368,17 @@ def run(args) -> int:
     """Run the command of parsed ``args``; the exit code: 0 success, 2 bad input (one line
     on stderr), 3 numerical failure (also memory exhausted, and any unexpected exception as
     an internal error), 130 interrupted. Never a traceback."""
-    from ..errors import InvalidInput, NumericalError
+    from ..errors import AsecliWarning, InvalidInput, NumericalError
     from .interrupt import report
 
     try:
         _run_recorded(args)
     except KeyboardInterrupt:
         return report(args.command)
+    except AsecliWarning as w:  # --strict
+        sys.stderr.write(f"asecli {args.command}: error: {w.message} (warning {w.code} is an "
+                         "error with --strict)\n")
+        return 2
     except MemoryError as e:  # pybind11 maps std::bad_alloc to MemoryError
         detail = one_line(e) or "std::bad_alloc"
         sys.stderr.write(f"asecli {args.command}: numerical failure: out of memory ({detail}); "

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..defaults import (FLUTTER_TOLERANCE, FREEPLAYS_DEG, MATCHPOINT_ALTITUDE_RANGE,
+from ..defaults import (CLEARANCE_G_REQUIRED as G_REQUIRED,
+                        CLEARANCE_MARGIN_Q as MARGIN_Q, CLEARANCE_MARGIN_SPEED as MARGIN_SPEED,
+                        FLUTTER_TOLERANCE, FREEPLAYS_DEG, MATCHPOINT_ALTITUDE_RANGE,
                         MAX_SCAN_POINTS)
 from .common import (JSON_HELP, add_command, condition, degrees, emit, examples,
                      flight_options, load, output_options, progress_bar, report_folder_options)
@@ -64,6 +66,24 @@ def register(sub):
     s.add_argument("--plot", metavar="FILE", help="write the sweep figure (PNG)")
     s.add_argument("--csv", metavar="FILE",
                    help="write each mode's frequency, damping ratio and eigenvalue per point")
+    c = s.add_argument_group("flutter clearance (defaults: MIL-A-8870C)")
+    c.add_argument("--clearance", action="store_true",
+                   help="check the clearance criterion: pass/fail line and JSON 'clearance'")
+    c.add_argument("--limit-speed", type=float, metavar="U",
+                   help="limit airspeed [m/s] of --vary speed (default: the flight point's; "
+                        "implies --clearance)")
+    c.add_argument("--limit-q", type=float, metavar="Q",
+                   help="limit dynamic pressure [Pa] of --vary q (default: the flight point's; "
+                        "implies --clearance)")
+    c.add_argument("--margin-speed", type=float, default=MARGIN_SPEED, metavar="F",
+                   help="required flutter speed / limit speed (--vary speed)")
+    c.add_argument("--margin-q", type=float, default=MARGIN_Q, metavar="F",
+                   help="required flutter q / limit q (--vary q)")
+    c.add_argument("--g-required", type=float, default=G_REQUIRED, metavar="G",
+                   help="least structural damping g = 2 zeta of every mode up to the limit")
+    c.add_argument("--vg-plot", metavar="FILE",
+                   help="write the V-g/V-f (q-g/q-f) figure with the clearance lines (PNG; "
+                        "implies --clearance)")
     s.add_argument("--json", action="store_true", help=JSON_HELP)
     s.add_argument("--quiet", action="store_true", help="no progress bar")
 
@@ -130,8 +150,22 @@ def register(sub):
 def _fmt_instability(tag, x, unit_q="Pa"):
     if x is None:
         return f"{tag}: none in range"
-    return (f"{tag}: q = {x['q']:.2f} {unit_q} (δq = {x['delta_q']:+.2f}), U = {x['speed']:.3f} "
+    return (f"{tag}: q = {x['q']:.2f} {unit_q} (δq = {x['delta_q']:+.2f} {unit_q}), "
+            f"U = {x['speed']:.3f} "
             f"m/s, f = {x['frequency_hz']:.4f} Hz, mode {x['mode']}")
+
+
+def _fmt_boundary(side, r):
+    """One side of a flutter result; "none" says what was searched and from what start."""
+    x = r[side]
+    start = "unstable" if r["unstable_at_start"] else "stable"
+    if x is None:
+        q, unit, fmt = (r["q0"], "Pa", ".2f") if r["vary"] == "q" else (r["speed"], "m/s", ".3f")
+        lo, hi = (q, r["range"][1]) if side == "upper" else (r["range"][0], q)
+        return (f"{side}: no boundary for {r['vary']} in [{lo:{fmt}}, {hi:{fmt}}] {unit} "
+                f"(start point {start})")
+    becomes = " (becomes stable)" if r["unstable_at_start"] else ""
+    return _fmt_instability(side, x) + becomes
 
 
 def cmd_flutter(a):
@@ -145,8 +179,9 @@ def cmd_flutter(a):
     text = "\n".join([f"{r['model']} ({r['regime']}: {r['aero']}), method {r['method']}, "
                       f"vary {r['vary']}: "
                       f"start U = {r['speed']:.3f} m/s, ρ = {r['density']:.5g} kg/m³, "
-                      f"q0 = {r['q0']:.2f} Pa, range {r['range'][0]:.6g}…{r['range'][1]:.6g}",
-                      _fmt_instability("upper", r["upper"]), _fmt_instability("lower", r["lower"])]
+                      f"q0 = {r['q0']:.2f} Pa, range {r['range'][0]:.6g}…{r['range'][1]:.6g} "
+                      f"{'Pa' if r['vary'] == 'q' else 'm/s'}",
+                      _fmt_boundary("upper", r), _fmt_boundary("lower", r)]
                      + [f"note: {n}" for n in r["notes"]]
                      + [describe_conversion(c) for c in r["converted_inputs"]])
     emit(r, a.json, text)
@@ -169,7 +204,46 @@ def cmd_sweep(a):
     text = (f"{len(r.values)} points, {len(r.modes)} modes ({', '.join(x.label for x in r.modes)}); "
             + ("first damping zero crossing: " + _fmt_instability("flutter", fl)[9:]
                if fl else "no damping zero crossing in the sweep"))
+    if a.clearance or a.vg_plot or a.limit_q is not None or a.limit_speed is not None:
+        d["clearance"] = _clearance(a, m, r)
+        text += "\n" + _clearance_line(d["clearance"])
     emit(d, a.json, text)
+
+
+def _clearance(a, m, r):
+    from ..engine.clearance import Criterion, clearance
+
+    cond = condition(m, a)
+    limit = (a.limit_q if a.limit_q is not None else cond.q) if r.vary == "q" else \
+        (a.limit_speed if a.limit_speed is not None else cond.speed)
+    other = a.limit_speed if r.vary == "q" else a.limit_q
+    if other is not None:
+        from ..errors import InvalidInput
+
+        raise InvalidInput(f"--limit-{'speed' if r.vary == 'q' else 'q'} does not apply to "
+                           f"--vary {r.vary}; use --limit-{'q' if r.vary == 'q' else 'speed'}")
+    c = clearance(r, limit, Criterion(a.margin_speed, a.margin_q, a.g_required))
+    if a.vg_plot:
+        from ..report.plots import plot_vg
+
+        plot_vg(r, c, a.vg_plot)
+    return c
+
+
+def _clearance_line(c):
+    key = c["criterion"]["applies_to"]
+    unit = "Pa" if key == "q" else "m/s"
+    margin = c["criterion"]["margin_q" if key == "q" else "margin_speed"]
+    fl = c[f"flutter_{key}"]
+    g = c["min_g_below_limit"]
+    head = (f"clearance {'PASS' if c['pass'] else 'FAIL'} (MIL-A-8870C defaults: flutter "
+            f"{key} >= {margin:g} x limit {c[f'limit_{key}']:.6g} {unit} = "
+            f"{c[f'required_flutter_{key}']:.6g} {unit}; g >= {c['criterion']['g_required']:g} "
+            f"up to the limit): flutter {key} "
+            + ("none in the sweep" if fl is None else f"{fl:.6g} {unit}")
+            + (", no oscillatory mode" if g is None else
+               f", least g = {g:.4f} ({c['min_g_mode']} at {c[f'min_g_at_{key}']:.6g} {unit})"))
+    return "\n".join([head, *(f"  fails: {x}" for x in c["reasons"])])
 
 
 def _write_sweep_csv(r, path):
@@ -271,10 +345,15 @@ def cmd_lco(a):
 
             plot_keq_scan(keq_scan(m, a.q, condition=cond), m.data.structure.k_alpha, a.plot,
                           title=f"{m.name}: modes vs k_eq at q = {a.q:g} Pa")
-        lines = [f"q = {r['q']:.2f} Pa, freeplay ±{r['freeplay_deg']}°: {len(r['lco'])} LCO(s)"]
-        lines += [f"  {'stable' if b['stable'] else 'unstable'} LCO: k_eq = {b['k_eq']:.4g} N m/rad,"
-                  f" f = {b['frequency_hz']:.4f} Hz, amplitude {b['amplitude_deg']:.4f}° "
-                  f"(pitch {b['pitch_amplitude_deg']:.4f}°)" for b in r["lco"]]
+        n_lco = sum(b["kind"] == "lco" for b in r["lco"])
+        n_static = len(r["lco"]) - n_lco
+        lines = [f"q = {r['q']:.2f} Pa, freeplay ±{r['freeplay_deg']}°: {n_lco} LCO(s)"
+                 + (f", {n_static} static (divergence-like) branch(es)" if n_static else "")]
+        lines += [f"  {'stable' if b['stable'] else 'unstable'} "
+                  + ("LCO" if b["kind"] == "lco" else "static (divergence-like) branch, not an LCO")
+                  + f": k_eq = {b['k_eq']:.4g} N m/rad, f = {b['frequency_hz']:.4f} Hz, "
+                  f"amplitude {b['amplitude_deg']:.4f}° (freeplay spring deflection α − θ; "
+                  f"fin pitch α {b['pitch_amplitude_deg']:.4f}°)" for b in r["lco"]]
         if r["linear_unstable"]:
             lines.append("note: the linear system (no freeplay) is unstable at this q")
         emit(r, a.json, "\n".join(lines))
@@ -293,7 +372,10 @@ def cmd_lco(a):
         plot_lco_curves(curves, a.plot, title=f"{m.name}: DF LCO amplitude vs q")
     d = {"model": m.name, "speed": cond.speed, "curves": [c.to_dict() for c in curves]}
     lines = [f"freeplay {c.freeplay_deg}°: stable LCO at {sum(bool(x) for x in c.amplitude_deg)}"
-             f" of {len(c.q)} q values" for c in curves]
+             f" of {len(c.q)} q values ({lo:g}…{hi:g} Pa)"
+             + (f"; static (divergence-like) branch at "
+                f"{sum(bool(x) for x in c.static_amplitude_deg)}"
+                if any(c.static_amplitude_deg) else "") for c in curves]
     emit(d, a.json, "\n".join(lines))
 
 

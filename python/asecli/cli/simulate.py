@@ -203,10 +203,17 @@ def _single_run(a, kind, spec):
             return "—" if x is None else f"{x:.4g}{unit}"
         lines.append(f"step {st['amplitude_deg']:g}°: ω_n {fmt(st['omega_n_hz'], ' Hz')}, t_r5% "
                      f"{fmt(st['rise_time_s'], ' s')}, t_s {fmt(st['settling_time_s'], ' s')}, "
-                     f"M_p {st['overshoot_pct']:.3g} %, e_ss {st['ess_mean_deg']:.4f} ± "
-                     f"{st['ess_half_pp_deg']:.4f}°, δαθ {st['max_spring_deflection_deg']:.4f}°, "
+                     f"M_p {fmt(st['overshoot_pct'], ' %')}, e_ss {fmt(st['ess_mean_deg'], '°')}"
+                     f" ± {fmt(st['ess_half_pp_deg'], '°')}, "
+                     f"δαθ {st['max_spring_deflection_deg']:.4f}°, "
                      f"cr1-4 {st['cr1_A']:.3f} {st['cr2_A']:.3f} {st['cr3_A']:.3f} "
                      f"{st['cr4_A']:.3f} A")
+    if r.diverged:
+        travel = "non-finite" if d["max_pitch_deg"] is None else f"{d['max_pitch_deg']:.4g}°"
+        lines.append(f"DIVERGED: pitch travel {travel} (limit "
+                     f"{d['diverged_pitch_limit_deg']:g}°)"
+                     + (", oscillation growing" if L and L.status == "growing" else "")
+                     + "; step metrics not reported")
     if r.sensitivity:
         ts = r.sensitivity["separation_time_s"]
         lines.append("sensitivity (pulse × 1.01): " + (f"trajectories separate at t = {ts:.4g} s"

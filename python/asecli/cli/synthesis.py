@@ -1,4 +1,4 @@
-"""Controller commands: ``synth``, ``analyze``, ``robust-flutter`` and ``qstudy``."""
+"""Controller commands: ``synth``, ``analyze``, ``margins``, ``robust-flutter`` and ``qstudy``."""
 from __future__ import annotations
 
 from ..defaults import MU_GRID_POINTS, QSTUDY_Q_RANGE, SYNTHESIS_TIMEOUT_S
@@ -45,6 +45,23 @@ def register(sub):
                     help="Mach lines of a compressible case's stability map (default: the "
                          "design Mach)")
     output_options(an)
+
+    mg = add_command(sub, "margins", cmd_margins,
+                     help="gain, phase and disk margins of the loop broken at the actuator "
+                          "input and at the sensor",
+                     epilog=examples("asecli margins 1 --controller out/case01/K.reduced.json",
+                                     "asecli margins 1 --controller out/case01/K.json --q 0 "
+                                     "414.6 2000 --json --plot out/case01/margins"))
+    mg.add_argument("case", help=CASE_HELP)
+    mg.add_argument("--controller", required=True, metavar="K.json",
+                    help="controller file (JSON, as written by 'asecli synth')")
+    mg.add_argument("--q", type=float, nargs="+", metavar="Q",
+                    help="dynamic pressures [Pa] of the margins at both breaks (default: the "
+                         "case's design q)")
+    mg.add_argument("--plot", metavar="PREFIX",
+                    help="write PREFIX_nyquist_nichols.png (Nyquist and Nichols plots at the "
+                         "--q values)")
+    output_options(mg)
 
     rf = add_command(sub, "robust-flutter", cmd_robust_flutter,
                      help="robust flutter pressure under stiffness and damping uncertainty "
@@ -141,9 +158,65 @@ def cmd_analyze(a):
                  f"{r['bandwidth_hz'] or float('nan'):.3f} Hz (-3 dB), "
                  f"{r['phase90_hz'] or float('nan'):.3f} Hz (90° lag)")
               for r in s["bandwidth_hz"]]
+    lines += ["loop margins:", *_margins_lines(s["margins"])]
     if a.report:
         lines.append(f"report written to {a.report}")
     emit(s, a.json, "\n".join(lines))
+
+
+def cmd_margins(a):
+    from ..closedloop.margins import case_margins, nyquist_data
+    from ..io.controller import load_controller
+
+    case = load_case(a.case)
+    K = load_controller(a.controller)
+    say = stage(a)
+    if say:
+        say("closed-loop limits and loop margins")
+    s = case_margins(case, K, a.q or ())
+    if a.plot:
+        from pathlib import Path
+
+        from ..report.plots import plot_nyquist_nichols
+
+        path = Path(f"{a.plot}_nyquist_nichols.png")
+        path.parent.mkdir(parents=True, exist_ok=True)
+        plot_nyquist_nichols([nyquist_data(case.model, K, s["speed"], r["q"])
+                              for r in s["at_q"]], path,
+                             title=f"Case {case.number or case.path.stem}: loop transfer at "
+                                   "the actuator input")
+        s["files"] = [str(path)]
+    lines = [f"case {case.number or case.path.stem}, controller {K.order} states, "
+             f"U = {s['speed']:.3f} m/s, q0 = {s['q0']:.1f} Pa", *_margins_lines(s)]
+    lines += [f"wrote {f}" for f in s.get("files", [])]
+    emit(s, a.json, "\n".join(lines))
+
+
+def _margins_lines(summary: dict) -> list:
+    """Terminal lines of a :func:`asecli.closedloop.margins.margins_summary`, every number
+    with its unit."""
+    def fmt(x, spec, unit):
+        return "none" if x is None else f"{x:{spec}} {unit}"
+
+    def line(label, r):
+        if not r["closed_loop_stable"]:
+            return f"  {label}: closed loop unstable (no margins)"
+        return (f"  {label}: GM up {fmt(r['gm_up_db'], '.2f', 'dB')} at "
+                f"{fmt(r['gm_up_hz'], '.3f', 'Hz')}, GM down {fmt(r['gm_down_db'], '.2f', 'dB')}"
+                f" at {fmt(r['gm_down_hz'], '.3f', 'Hz')}, PM {fmt(r['pm_deg'], '.2f', 'deg')} "
+                f"at {fmt(r['pm_hz'], '.3f', 'Hz')}; disk margin α = {r['disk_margin']:.4f} "
+                f"(±{fmt(r['disk_gain_margin_db'], '.2f', 'dB')}, "
+                f"±{r['disk_phase_margin_deg']:.2f} deg)")
+
+    out = []
+    for r in summary["at_q"]:
+        out += [f"q = {r['q']:.1f} Pa:", line("actuator input", r["actuator_input"]),
+                line("sensor", r["sensor"])]
+    lo, hi = summary["q_limits"]
+    out.append("over q inside the closed-loop limits "
+               f"[{fmt(lo, '.1f', 'Pa')}, {fmt(hi, '.1f', 'Pa')}] (actuator input):")
+    rows = [line(f"q = {r['q']:8.1f} Pa", r) for r in summary["vs_q"]]
+    return out + (rows or ["  none (the design point is unstable)"])
 
 
 def cmd_robust_flutter(a):

@@ -5,7 +5,7 @@ controller by signal names (:func:`asecli._core.close_loop`): the weights only s
 the synthesis. Instability limits are absolute dynamic pressures at the design
 airspeed, found two ways that share nothing but the plant assembly: the μ-method on the
 closed loop's δq channel (the engine's exact eigenvalue search) and the p-method with
-the plant rebuilt at every q and closed again (bisection on the spectral abscissa). The
+the plant rebuilt at every q and closed again (Brent's method on the spectral abscissa). The
 searches run in the engine (:class:`asecli._core.ControlLoop`); this module names the
 signals and shapes the results.
 """
@@ -33,7 +33,7 @@ __all__ = ["MEASUREMENTS", "CONTROLS", "check_signals", "controller_loop", "Limi
 # Bracketing scan of the q searches, per side: the shortest step is the range / SCAN_POINTS,
 # the longest ADAPTIVE_MAX_STRIDE of them (SearchOptions.adaptive_scan).
 SCAN_POINTS = 400
-ADAPTIVE_MAX_STRIDE = 16
+ADAPTIVE_MAX_STRIDE = 32
 # Real-μ sweep grid [rad/s]: DC (divergence-like real crossings) and 0.0016 Hz … 1.6 kHz.
 REAL_MU_OMEGAS = np.concatenate([[0.0], np.logspace(-2, 4, 6000)])
 # An eigenvalue of M(jω) at round-off level reads as δq ~ 1e20 Pa; beyond this no limit.
@@ -157,16 +157,19 @@ def rebuilt_limits(model: Model, controller: Controller, speed: float, q0: float
                    tolerance: float = 0.01, adaptive: bool = True) -> Limits:
     """p-method: the plant rebuilt at each q and closed again; a scan from q0 outwards
     on ``points`` steps per side brackets the first sign change of the spectral
-    abscissa, bisection refines it to ``tolerance`` [Pa] (the engine's
+    abscissa, Brent's method refines it to ``tolerance`` [Pa] (the engine's
     ``loop_q_search_rebuild``). ``adaptive`` as in :func:`instability_limits` (the
     rates from the plant rebuilt at each scan point). No limits when the design point
     itself is unstable."""
     lo, hi = check_range(q_range, q0)
     opts = _core.SearchOptions()
-    opts.tolerance = tolerance
+    # Brent stops within its tolerance of the root, bisection (the midpoint of a bracket
+    # of that width) within half of it: half the tolerance keeps bisection's guarantee in
+    # about a third fewer rebuilds of the plant.
+    opts.tolerance = 0.5 * tolerance
     opts.scan_points = points
     opts.count_crossings = False
-    opts.algorithm = _core.SearchAlgorithm.bisection
+    opts.algorithm = _core.SearchAlgorithm.brent
     opts.adaptive_scan = bool(adaptive)
     opts.max_stride = ADAPTIVE_MAX_STRIDE
     r = _core.loop_q_search_rebuild(_loop(model, controller), float(speed), float(q0), lo, hi,

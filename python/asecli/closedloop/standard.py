@@ -11,7 +11,9 @@ from typing import Optional, Sequence
 import numpy as np
 
 from . import analysis as an
+from .margins import margins_summary, nyquist_data
 from ..defaults import FREEPLAYS_DEG, STEP_Q
+from ..engine import validity
 from ..engine.flutter import envelope, flutter
 from ..io.cases import Case
 from ..io.controller import Controller
@@ -33,6 +35,15 @@ LCO_SIM_FREEPLAY_DEG = 0.2
 LCO_SIM_T_END = 10.0
 # Altitude grid [m] of the compressible Mach lines (the match-point search range).
 MACH_LINE_ALTITUDES = np.arange(-35000.0, 40001.0, 1000.0)
+
+
+def open_loop_flutter(case: Case) -> dict:
+    """Open-loop (AE model) μ-method flutter search in q at the design airspeed, on
+    [0, max(4 q0, q0 + 5000 Pa)]: the FlutterResult dict."""
+    q0 = case.design.q
+    cond = case.model.condition(speed=case.design.speed, density=case.design.density)
+    return flutter(case.model, vary="q", method="mu", condition=cond,
+                   range=(0.0, max(4 * q0, q0 + 5000.0))).to_dict()
 
 
 def default_q_range(case: Case, open_loop_q: Optional[float]) -> tuple:
@@ -103,54 +114,59 @@ def compute(case: Case, controller: Controller, *, q_values: Sequence[float] = (
     """The standard analyses as JSON-ready data: ``{"summary": ..., "plots": ...}``
     (``plots`` holds the root locus and the frequency responses the figures need), so
     that :func:`render` can redraw the report from a cached result."""
-    say = progress or (lambda msg: None)
-    t0 = time.perf_counter()
-    an.check_signals(controller)
-    if q_range is not None:
-        an.check_range(q_range, case.design.q)
-    model, U, q0 = case.model, case.design.speed, case.design.q
-    cond = model.condition(speed=U, density=case.design.density)
-    say("open-loop flutter at the design airspeed")
-    open_loop = flutter(model, vary="q", method="mu", condition=cond,
-                        range=(0.0, max(4 * q0, q0 + 5000.0))).to_dict()
-    open_q = open_loop["upper"]["q"] if open_loop["upper"] else None
-    rng = tuple(q_range) if q_range else default_q_range(case, open_q)
-    say(f"instability limits with the controller on q in [{rng[0]:g}, {rng[1]:g}] Pa")
-    mu = an.instability_limits(model, controller, U, q0, rng)
-    p = an.rebuilt_limits(model, controller, U, q0, rng)
-    rmu = an.real_mu_limits(model, controller, U, q0)
-    qs = _q_points(mu, q_values)
-    say(f"command → pitch responses at {len(qs)} dynamic pressures")
-    responses = [an.command_response(model, controller, U, q) for q in qs]
-    locus_q = np.linspace(rng[0], rng[1], locus_points)
-    locus = an.root_locus(model, controller, U, q0, locus_q)
-    checks = loop_checks(case, controller)
-    lco_top = mu.upper.q if mu.upper else rng[1]
-    lco_q = np.linspace(max(0.0, mu.lower.q if mu.lower else 0.0), lco_top, lco_points)
-    say(f"describing-function LCO of the closed loop at {len(lco_q)} dynamic pressures")
-    lco = [an.closed_loop_lco(model, controller, U, q, FREEPLAYS_DEG) for q in lco_q]
-    if model.compressible:
-        machs = list(machs) if machs else [model.mach]
-        say(f"stability along the Mach lines {machs} with the controller")
-        env = {"mach_lines": an.closed_loop_mach_lines(model, controller, machs,
-                                                        mach_line_altitudes)}
-    else:
-        alts = list(envelope_altitudes) if envelope_altitudes is not None else \
-            list(np.arange(-30000.0, 20001.0, 5000.0))
-        say(f"envelopes with and without the controller at {len(alts)} altitudes")
-        env = {"open_loop": envelope(model, alts).to_dict()["points"],
-               "closed_loop": an.closed_loop_envelope(model, controller, alts, rng[1])}
+    # The warnings of every analysis below (aerodynamic model, validity ranges), kept in the
+    # summary: a cached result or one computed in a worker carries them to its report.
+    with validity.collecting() as found:
+        say = progress or (lambda msg: None)
+        t0 = time.perf_counter()
+        an.check_signals(controller)
+        if q_range is not None:
+            an.check_range(q_range, case.design.q)
+        model, U, q0 = case.model, case.design.speed, case.design.q
+        say("open-loop flutter at the design airspeed")
+        open_loop = open_loop_flutter(case)
+        open_q = open_loop["upper"]["q"] if open_loop["upper"] else None
+        rng = tuple(q_range) if q_range else default_q_range(case, open_q)
+        say(f"instability limits with the controller on q in [{rng[0]:g}, {rng[1]:g}] Pa")
+        mu = an.instability_limits(model, controller, U, q0, rng)
+        p = an.rebuilt_limits(model, controller, U, q0, rng)
+        rmu = an.real_mu_limits(model, controller, U, q0)
+        qs = _q_points(mu, q_values)
+        say(f"command → pitch responses at {len(qs)} dynamic pressures")
+        responses = [an.command_response(model, controller, U, q) for q in qs]
+        locus_q = np.linspace(rng[0], rng[1], locus_points)
+        locus = an.root_locus(model, controller, U, q0, locus_q)
+        checks = loop_checks(case, controller)
+        say("loop margins at the actuator input and at the sensor")
+        margins = margins_summary(case, controller, mu)
+        nyquist = [nyquist_data(model, controller, U, q) for q in
+                   sorted({q0, *(r["q"] for r in margins["vs_q"][::3])})]
+        lco_top = mu.upper.q if mu.upper else rng[1]
+        lco_q = np.linspace(max(0.0, mu.lower.q if mu.lower else 0.0), lco_top, lco_points)
+        say(f"describing-function LCO of the closed loop at {len(lco_q)} dynamic pressures")
+        lco = [an.closed_loop_lco(model, controller, U, q, FREEPLAYS_DEG) for q in lco_q]
+        if model.compressible:
+            machs = list(machs) if machs else [model.mach]
+            say(f"stability along the Mach lines {machs} with the controller")
+            env = {"mach_lines": an.closed_loop_mach_lines(model, controller, machs,
+                                                            mach_line_altitudes)}
+        else:
+            alts = list(envelope_altitudes) if envelope_altitudes is not None else \
+                list(np.arange(-30000.0, 20001.0, 5000.0))
+            say(f"envelopes with and without the controller at {len(alts)} altitudes")
+            env = {"open_loop": envelope(model, alts).to_dict()["points"],
+                   "closed_loop": an.closed_loop_envelope(model, controller, alts, rng[1])}
 
-    def lim(x):
-        return None if x is None else x.q
+        def lim(x):
+            return None if x is None else x.q
 
-    def freq(x):
-        return None if x is None else x.frequency_hz
+        def freq(x):
+            return None if x is None else x.frequency_hz
 
-    sims = None
-    if simulate:
-        say("step responses and freeplay runs in time simulation")
-        sims = _simulations(case, controller, mu)
+        sims = None
+        if simulate:
+            say("step responses and freeplay runs in time simulation")
+            sims = _simulations(case, controller, mu)
 
     summary = {
         "case": case.number if case.number is not None else case.path.stem,
@@ -170,9 +186,11 @@ def compute(case: Case, controller: Controller, *, q_values: Sequence[float] = (
                       "f_upper_hz": open_loop["upper"]["frequency_hz"] if open_q else None},
         "bandwidth_hz": [r.to_dict() for r in responses],
         "checks": checks,
+        "margins": margins,
         "lco_describing_function": lco,
         "envelope": env,
         "simulation": sims,
+        "warnings": found,
         "time_s": time.perf_counter() - t0,
     }
     plots = {"locus": {"q": [float(q) for q in locus_q],
@@ -181,7 +199,8 @@ def compute(case: Case, controller: Controller, *, q_values: Sequence[float] = (
                                   "im": np.imag(m.eigenvalues).tolist()} for m in locus.modes]},
              "responses": [{**r.to_dict(), "frequency_hz": r.frequency_hz.tolist(),
                             "magnitude": r.magnitude.tolist(), "phase_deg": r.phase_deg.tolist()}
-                           for r in responses]}
+                           for r in responses],
+             "nyquist": nyquist}
     return {"summary": summary, "plots": plots}
 
 

@@ -15,6 +15,7 @@ from .. import _core
 from ..defaults import MAX_SCAN_POINTS
 from ..errors import InvalidInput
 from ..engine.model import FlightCondition, Model
+from . import validity
 
 __all__ = [
     "Instability", "FlutterResult", "ModeTrace", "SweepResult", "EnvelopeResult",
@@ -56,10 +57,11 @@ class FlutterResult:
     upper: Optional[Instability]
     lower: Optional[Instability]
     crossings: dict
-    unstable_at_start: bool
+    unstable_at_start: bool   # then upper/lower are where the system becomes stable
     notes: list
     mach: float = 0.0     # of the aerodynamics (0: incompressible)
     aero: str = ""        # which aerodynamic model was used
+    warnings: list = dataclasses.field(default_factory=list)  # {code, message} (validity)
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
@@ -87,7 +89,34 @@ def _options(tolerance, scan_points, algorithm) -> "_core.SearchOptions":
     o.tolerance = tolerance
     o.scan_points = scan_points
     o.algorithm = getattr(_core.SearchAlgorithm, algorithm)
+    # From an unstable start, the boundary of the unstable region that holds it.
+    o.boundary_when_unstable = True
     return o
+
+
+def _validity(model, vary, cond, lo, hi, upper, lower, unstable) -> list:
+    """The validity warnings of a flutter search (issued; see :mod:`.validity`)."""
+    out = validity.model_warnings(model)
+    mach = validity.flight_mach
+    out += validity.incompressible_mach(model, mach(cond.speed, cond.density), "the start point")
+    for tag, x in (("upper", upper), ("lower", lower)):
+        if x is not None:
+            rho = cond.density if vary == "speed" else 2.0 * x.q / x.speed**2
+            out += validity.incompressible_mach(model, mach(x.speed, rho), f"the {tag} boundary")
+    if (vary == "speed" and upper is None and not model.compressible
+            and mach(hi, cond.density) > validity.INCOMPRESSIBLE_MACH_LIMIT):
+        out.append(validity.issue(
+            "range-beyond-validity",
+            f"no upper boundary up to {hi:.4g} m/s (M {mach(hi, cond.density):.3g}), but the "
+            f"incompressible aerodynamics hold only below M {validity.INCOMPRESSIBLE_MACH_LIMIT:g}"
+            f" ({validity.INCOMPRESSIBLE_MACH_LIMIT * hi / mach(hi, cond.density):.4g} m/s)"))
+    out += validity.mach_not_matched(model, vary)
+    if unstable:
+        unit, start = ("Pa", cond.q) if vary == "q" else ("m/s", cond.speed)
+        out.append(validity.issue(
+            "unstable-at-start", f"the start point ({vary} = {start:.6g} {unit}) is already "
+            "unstable: upper/lower are the nearest boundaries, where the system becomes stable"))
+    return [w.to_dict() for w in out]
 
 
 def _check_range(rng, vary, start):
@@ -141,7 +170,12 @@ def flutter(model: Model, *, vary: str = "q", method: str = "mu",
                      "(non-matched); use matchpoint for Mach-consistent points")
     if vary == "q" and lo < 0:
         notes.append("negative q is a mathematical continuation (negative density)")
-    if method == "mu" and vary == "speed":
+    if method == "mu" and vary == "speed" and _unstable(eng, cond):
+        # The flutter-speed iteration approaches flutter from a stable point only.
+        notes.append("boundaries by the p-method speed search (the mu flutter-speed "
+                     "iteration needs a stable start)")
+        res = _core.speed_search(eng, cond.density, cond.speed, lo, hi, opts)
+    elif method == "mu" and vary == "speed":
         r = _iterate_speed(eng, cond, lo, hi)
         upper = r and Instability(q=r.q, delta_q=r.q - cond.q, speed=r.speed,
                                   frequency_hz=r.frequency_hz, mode=r.mode)
@@ -150,8 +184,9 @@ def flutter(model: Model, *, vary: str = "q", method: str = "mu",
         return FlutterResult(model.name, model.regime, method, vary, cond.speed, cond.density,
                              cond.q, (lo, hi), upper, None, {"upper": int(bool(upper)),
                                                              "lower": 0}, False, notes,
-                             model.mach, model.aero.description)
-    if method == "mu":
+                             model.mach, model.aero.description,
+                             _validity(model, vary, cond, lo, hi, upper, None, False))
+    elif method == "mu":
         res = _core.mu_search(eng.dq_lft(cond.speed, cond.q), lo, hi, opts)
     elif method == "p":
         res = (_core.q_search_rebuild(eng, cond.speed, cond.q, lo, hi, opts) if vary == "q" else
@@ -165,12 +200,48 @@ def flutter(model: Model, *, vary: str = "q", method: str = "mu",
                      f"{res.upper_crossings}, lower side: {res.lower_crossings}); "
                      "the first from the start point is reported")
     if res.unstable_at_start:
-        notes.append("the start point itself is unstable")
+        notes.append("the start point itself is unstable; upper/lower are the nearest "
+                     "boundaries, where the system becomes stable")
     conv = lambda c: c and Instability.from_core(c, cond.q)  # noqa: E731
+    upper, lower = conv(res.upper), conv(res.lower)
+    lost = []  # the warnings of p-k boundaries that are a lost branch
+
+    def keep(x):
+        w = x and method == "pk" and _pk_branch_lost(eng, vary, cond, x, start, tolerance)
+        if w:
+            lost.append(w.to_dict())
+        return None if w else x
+
+    upper, lower = keep(upper), keep(lower)
     return FlutterResult(model.name, model.regime, method, vary, cond.speed, cond.density, cond.q,
-                         (lo, hi), conv(res.upper), conv(res.lower),
+                         (lo, hi), upper, lower,
                          {"upper": res.upper_crossings, "lower": res.lower_crossings},
-                         res.unstable_at_start, notes, model.mach, model.aero.description)
+                         res.unstable_at_start, notes, model.mach, model.aero.description,
+                         lost + _validity(model, vary, cond, lo, hi, upper, lower,
+                                          res.unstable_at_start))
+
+
+def _pk_branch_lost(eng, vary, cond, x, start, tolerance):
+    """The warning ``pk-branch-lost`` (issued) when the p-k boundary ``x`` is where two
+    structural branches' iterations converge to one root just beyond it (away from the
+    start): the lost branch, not a stability change, moved the margin; else None."""
+    value = x.q if vary == "q" else x.speed
+    beyond = value + math.copysign(max(tolerance, 1e-6 * abs(value)), value - start)
+    speed, density = ((cond.speed, 2.0 * beyond / cond.speed**2) if vary == "q"
+                      else (beyond, cond.density))
+    p = [r.p for r in _core.pk_roots(eng, speed, density)]
+    if not any(abs(a - b) <= 1e-9 * max(abs(a), 1.0) for i, a in enumerate(p) for b in p[i + 1:]):
+        return None
+    unit = "Pa" if vary == "q" else "m/s"
+    return validity.issue("pk-branch-lost", f"p-k: beyond {vary} = {value:.6g} {unit} two "
+                          "modes' iterations converge to one root; the sign change there is "
+                          "the lost branch, not a stability boundary, and is not reported "
+                          "(use --method k or p)")
+
+
+def _unstable(eng, cond) -> bool:
+    """Whether the model at the flight condition has an eigenvalue with Re >= 0."""
+    return bool(np.linalg.eigvals(eng.state_space(cond.speed, cond.density).A).real.max() >= 0)
 
 
 def _iterate_speed(eng, cond, lo, hi):
@@ -244,6 +315,12 @@ def sweep(model: Model, *, vary: str, start: float, stop: float, points: int,
         fixed = dict(speed=None, density=cond.density)
     modes = [ModeTrace(m.label, np.asarray(m.eigenvalues)) for m in s.modes]
     q0 = start if vary == "q" else cond.q
+    validity.model_warnings(model)
+    validity.mach_not_matched(model, vary)
+    if res.upper:
+        rho = cond.density if vary == "speed" else 2.0 * res.upper.q / res.upper.speed**2
+        validity.incompressible_mach(model, validity.flight_mach(res.upper.speed, rho),
+                                     "the first damping zero crossing")
     return SweepResult(model.name, vary, values=values, modes=modes,
                        flutter=res.upper and Instability.from_core(res.upper, q0), **fixed)
 
@@ -254,6 +331,7 @@ class EnvelopeResult:
     regime: str
     points: list  # dicts: altitude, density, speed, q, frequency_hz, mach
     speed_range: tuple
+    warnings: list = dataclasses.field(default_factory=list)  # {code, message} (validity)
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
@@ -270,9 +348,17 @@ def envelope(model: Model, altitudes: Sequence[float], *, speed_range=None,
         raise InvalidInput("envelope needs at least one altitude")
     lo, hi = speed_range or (0.5, MAX_DEFAULT_MACH * _core.isa(min(altitudes)).speed_of_sound)
     pts = _core.flutter_envelope(model.engine, altitudes, lo, hi, _core.SearchOptions(), progress)
+    out = validity.model_warnings(model)
+    beyond = [p for p in pts if p.mach > validity.INCOMPRESSIBLE_MACH_LIMIT]
+    if beyond:
+        worst = max(beyond, key=lambda p: p.mach)
+        out += validity.incompressible_mach(
+            model, worst.mach, f"the envelope at {len(beyond)} of {len(pts)} altitudes "
+            f"(highest Mach at {worst.altitude:.0f} m)")
     return EnvelopeResult(model.name, model.regime,
                           [dict(altitude=p.altitude, density=p.density, speed=p.speed, q=p.q,
-                                frequency_hz=p.frequency_hz, mach=p.mach) for p in pts], (lo, hi))
+                                frequency_hz=p.frequency_hz, mach=p.mach) for p in pts], (lo, hi),
+                          [w.to_dict() for w in out])
 
 
 def divergence(model: Model) -> Optional[float]:

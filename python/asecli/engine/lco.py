@@ -1,8 +1,13 @@
 """Describing-function LCO search for pitch freeplay (docs/user-guide.md: Describing-function LCO).
 
 Amplitudes are reported in degrees at the edge (``amplitude_deg`` = freeplay
-spring deflection α − θ, ``pitch_amplitude_deg`` = fin pitch); the engine works
-in radians.
+spring deflection α − θ, ``pitch_amplitude_deg`` = fin pitch α; in this open-loop model
+the actuator angle θ is 0, so the two are equal, and both are kept so that closed-loop
+results, where they differ, read alike); the engine works in radians.
+
+A branch whose frequency is below LCO_STATIC_FREQUENCY_HZ is a static (divergence-like)
+equilibrium change of the effective stiffness, not an oscillation: ``kind`` "static"
+instead of "lco".
 """
 from __future__ import annotations
 
@@ -13,6 +18,7 @@ from typing import Optional, Sequence
 import numpy as np
 
 from .. import _core
+from ..defaults import LCO_STATIC_FREQUENCY_HZ
 from ..errors import InvalidInput
 from ..engine.model import FlightCondition, Model
 
@@ -26,6 +32,12 @@ class LcoBranch:
     amplitude_deg: float
     pitch_amplitude_deg: float
     stable: bool
+    kind: str = "lco"   # "lco" (oscillation) or "static" (0 Hz: divergence-like)
+
+
+def branch_kind(frequency_hz: float) -> str:
+    """"static" below LCO_STATIC_FREQUENCY_HZ (no oscillation), else "lco"."""
+    return "static" if abs(frequency_hz) < LCO_STATIC_FREQUENCY_HZ else "lco"
 
 
 @dataclasses.dataclass
@@ -65,7 +77,8 @@ def lco(model: Model, q: float, freeplay_deg: float, *, condition=None,
         model.engine.state_space(cond.speed, 2 * q / cond.speed**2).A) >= 0
     return LcoResult(model.name, float(q), cond.speed, float(freeplay_deg),
                      [LcoBranch(s.k_eq, s.frequency_hz, math.degrees(s.amplitude),
-                                math.degrees(s.pitch_amplitude), s.stable) for s in sols],
+                                math.degrees(s.pitch_amplitude), s.stable,
+                                branch_kind(s.frequency_hz)) for s in sols],
                      bool(linear_unstable))
 
 
@@ -75,6 +88,8 @@ class LcoCurve:
     q: list
     amplitude_deg: list   # per q: list of amplitudes of the stable LCOs
     unstable_amplitude_deg: list
+    # per q: amplitudes of the static (0 Hz) branches, kept out of the two LCO lists
+    static_amplitude_deg: list = dataclasses.field(default_factory=list)
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
@@ -93,11 +108,12 @@ def lco_vs_q(model: Model, q_values: Sequence[float], freeplay_deg: Sequence[flo
         crossings = [c for c in solver.crossings(scan_points) if 0 < c.k_eq < k_full]
         for curve in curves:
             delta = math.radians(curve.freeplay_deg)
-            amps = [(math.degrees(_core.freeplay_amplitude(c.k_eq, delta, k_full)), c.stable)
-                    for c in crossings]
+            amps = [(math.degrees(_core.freeplay_amplitude(c.k_eq, delta, k_full)), c.stable,
+                     branch_kind(c.frequency_hz)) for c in crossings]
             curve.q.append(float(q))
-            curve.amplitude_deg.append([a for a, s in amps if s])
-            curve.unstable_amplitude_deg.append([a for a, s in amps if not s])
+            curve.amplitude_deg.append([a for a, s, k in amps if s and k == "lco"])
+            curve.unstable_amplitude_deg.append([a for a, s, k in amps if not s and k == "lco"])
+            curve.static_amplitude_deg.append([a for a, _, k in amps if k == "static"])
         if progress:
             progress(i + 1, len(q_values))
     return curves

@@ -17,6 +17,7 @@ def write_case_report(out: Path, case, summary: dict, analysis: dict, sim: dict,
     from .loop_report import figures, sections
 
     from . import provenance
+    from ..engine import validity
 
     out.mkdir(parents=True, exist_ok=True)
     origin = provenance.collect([case.path, case.model_path])
@@ -52,7 +53,8 @@ def write_case_report(out: Path, case, summary: dict, analysis: dict, sim: dict,
     if "reference" in summary:
         lines += ["", "## Comparison with reference values", "",
                   *reference_rows(summary["reference"])]
-    lines += ["", *provenance.markdown(origin)]
+    lines += ["", *validity.warnings_markdown(summary.get("warnings", [])),
+              *provenance.markdown(origin)]
     write_report(out, f"Case {summary['case']}: {case.title}", lines, figs)
 
 
@@ -84,12 +86,18 @@ def _design_lines(d: dict) -> list:
     return lines
 
 
+def _overshoot(st) -> str:
+    """The M_p cell: "diverged" where the run diverged (no percentage of a divergence)."""
+    return "diverged" if st.get("diverged") else fmt(st.get("overshoot_pct"), ".2f")
+
+
 def _step_row(r) -> str:
     st, lc = r["step"] or {}, r["lco"] or {}
     return (f"| {r['q']:.0f} | {r['sensor']} | {r['freeplay_deg']:g} | "
             f"{fmt(st.get('rise_time_s'), '.4f')} | {fmt(st.get('settling_time_s'), '.3f')} | "
-            f"{fmt(st.get('overshoot_pct'), '.2f')} | {fmt(st.get('ess_mean_deg'), '.4f')} | "
-            f"{fmt(st.get('max_spring_deflection_deg'), '.4f')} | {lc.get('status', '–')} | "
+            f"{_overshoot(st)} | {fmt(st.get('ess_mean_deg'), '.4f')} | "
+            f"{fmt(st.get('max_spring_deflection_deg'), '.4f')} | "
+            f"{'diverged' if st.get('diverged') else lc.get('status', '–')} | "
             f"{fmt(lc.get('amplitude_deg'), '.4f')} | {fmt(r['max_torque_Nm'], '.3f')} |"
             + ("" if r["completed"] else " PARTIAL"))
 
@@ -137,7 +145,7 @@ def _flight_lines(fp: dict) -> list:
     for r in fp["steps"]:
         st, lc = r["step"] or {}, r["lco"] or {}
         lines.append(where(r) + f" {fmt(st.get('rise_time_s'), '.4f')} | "
-                     f"{fmt(st.get('settling_time_s'), '.3f')} | {fmt(st.get('overshoot_pct'), '.2f')} | "
+                     f"{fmt(st.get('settling_time_s'), '.3f')} | {_overshoot(st)} | "
                      f"{fmt(st.get('ess_mean_deg'), '.4f')} | {lc.get('status', '–')} |"
                      + ("" if r["completed"] else " PARTIAL"))
     lines += ["", "LCO with freeplay 0.2° (moment pulse, ideal sensor) beside the DF:", "",

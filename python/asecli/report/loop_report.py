@@ -16,7 +16,7 @@ from ..io.cases import Case
 from ..io.controller import Controller
 from .markdown import cell as fmt, write_report
 
-__all__ = ["analyze", "render", "figures", "sections"]
+__all__ = ["analyze", "render", "figures", "sections", "margin_rows"]
 
 
 def analyze(case: Case, controller: Controller, out: Optional[Path] = None, *,
@@ -35,6 +35,7 @@ def analyze(case: Case, controller: Controller, out: Optional[Path] = None, *,
 def render(out: Path, case: Case, controller: Controller, result: dict) -> None:
     """Write ``summary.json``, the figures and the report of a :func:`compute` result."""
     from . import provenance
+    from ..engine import validity
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -43,7 +44,9 @@ def render(out: Path, case: Case, controller: Controller, result: dict) -> None:
     (out / "summary.json").write_text(json.dumps({**s, "provenance": origin}, indent=2,
                                                  allow_nan=False) + "\n")
     write_report(out, f"Closed-loop analysis, case {s['case']}",
-                 [*sections(case, controller, s), "", *provenance.markdown(origin)],
+                 [*sections(case, controller, s), "",
+                  *validity.warnings_markdown(s.get("warnings", [])),
+                  *provenance.markdown(origin)],
                  figures(out, result))
 
 
@@ -103,6 +106,34 @@ def _sim_rows(sim):
 
 
 
+def margin_rows(m) -> list:
+    """Markdown of the loop margins of a summary (nothing for a summary without them)."""
+    if not m:
+        return []
+
+    def row(label, r):
+        return (f"| {label} | {r['closed_loop_stable']} | {fmt(r['gm_up_db'], '.2f')} "
+                f"({fmt(r['gm_up_hz'], '.2f')}) | {fmt(r['gm_down_db'], '.2f')} "
+                f"({fmt(r['gm_down_hz'], '.2f')}) | {fmt(r['pm_deg'], '.2f')} "
+                f"({fmt(r['pm_hz'], '.2f')}) | {r['disk_margin']:.4f} | "
+                f"{fmt(r['disk_gain_margin_db'], '.2f')} | {r['disk_phase_margin_deg']:.2f} |")
+
+    head = ["| loop | closed loop stable | GM up [dB] (f [Hz]) | GM down [dB] (f [Hz]) | "
+            "PM [deg] (f [Hz]) | disk margin α | disk GM [±dB] | disk PM [±deg] |",
+            "|---|---|---|---|---|---|---|---|"]
+    lines = ["## Loop margins", "",
+             "Loop broken at the actuator current input (L = −K G) and at the sensor "
+             "(L = −G K), negative-feedback convention; gain margins up and down (the open "
+             "loop may be unstable), disk margin balanced (skew 0).", "", *head]
+    for r in m["at_q"]:
+        lines += [row(f"q = {r['q']:.1f} Pa, actuator input", r["actuator_input"]),
+                  row(f"q = {r['q']:.1f} Pa, sensor", r["sensor"])]
+    if m["vs_q"]:
+        lines += ["", "Over q inside the closed-loop limits (actuator input):", "", *head]
+        lines += [row(f"q = {r['q']:.1f} Pa", r) for r in m["vs_q"]]
+    return lines + [""]
+
+
 def figures(out: Path, result: dict) -> list:
     """Draw the analysis figures of a :func:`compute` result into ``out``; returns
     (file, caption) pairs."""
@@ -123,6 +154,13 @@ def figures(out: Path, result: dict) -> list:
                     title=f"Case {s['case']}: closed-loop eigenvalues, U = {s['speed']:.2f} m/s")
     plot_command_responses(responses, out / figs[1][0],
                            title=f"Case {s['case']}: θ_cmd → α")
+    if plots.get("nyquist"):
+        from .plots import plot_nyquist_nichols
+
+        figs.append(("nyquist_nichols.png", "Nyquist and Nichols plots of the loop broken at "
+                     "the actuator current input (L = −K G)"))
+        plot_nyquist_nichols(plots["nyquist"], out / figs[-1][0],
+                             title=f"Case {s['case']}: loop transfer at the actuator input")
     figs.append(("lco.png", "Describing-function LCO amplitude vs q (closed loop)"))
     plot_lco_curves(_lco_curves(s["lco_describing_function"]), out / figs[-1][0],
                     title=f"Case {s['case']}: closed-loop DF LCO (freeplay in the transmission)")
@@ -164,6 +202,7 @@ def sections(case: Case, controller: Controller, s: dict) -> list:
         *(f"| {r['q']:.1f} | {r['stable']} | {fmt(r['dc_gain'], '.4f')} | "
           f"{fmt(r['bandwidth_hz'], '.3f')} | {fmt(r['phase90_hz'], '.3f')} |"
           for r in s["bandwidth_hz"]), "",
+        *margin_rows(s.get("margins")),
         "## Independent checks", "",
         "| check | value |", "|---|---|",
         f"| weighted loop stable | {c['weighted_loop_stable']} |",

@@ -7,7 +7,7 @@ __all__ = ["plot_sweep", "plot_envelope", "plot_mach_envelope", "plot_keq_scan",
            "plot_lco_curves", "plot_indicial", "plot_root_locus", "plot_command_responses",
            "plot_loop_envelope", "plot_q_study", "plot_loop_mach_lines", "plot_simulation",
            "plot_lco_sweep", "plot_step_runs", "plot_envelope_overlay",
-           "plot_mach_line_overlay"]
+           "plot_mach_line_overlay", "plot_vg", "plot_nyquist_nichols"]
 
 _AXIS = {"q": "dynamic pressure q [Pa]", "speed": "airspeed U [m/s]"}
 
@@ -451,3 +451,70 @@ def plot_mach_line_overlay(loops, path, title=None):
     ax.grid(True, alpha=0.3)
     _legend(fig, ax, fontsize=7)
     _save(plt, fig, path)
+
+
+def plot_vg(result, clear, path, title=None):
+    """V-g/V-f (or q-g/q-f) of a sweep: structural damping g = 2ζ (> 0 stable) and
+    frequency of each oscillatory mode vs the swept quantity, with the clearance lines of
+    ``clear`` (:func:`asecli.engine.clearance.clearance`): g required, the limit and
+    the required flutter margin."""
+    from ..engine.clearance import structural_damping
+
+    plt = _pyplot()
+    fig, (ax_g, ax_f) = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
+    x = result.values
+    key = clear["criterion"]["applies_to"]
+    for m in result.modes:
+        if not np.any(np.abs(m.eigenvalues.imag) > 1e-6 * np.abs(m.eigenvalues)):
+            continue  # real roots (aerodynamic lags): no damping coefficient
+        line, = ax_g.plot(x, structural_damping(m.eigenvalues), label=m.label)
+        ax_f.plot(x, m.frequency_hz, color=line.get_color())
+    g_req = clear["criterion"]["g_required"]
+    ax_g.axhline(0.0, color="k", lw=0.8)
+    ax_g.axhline(g_req, color="tab:red", ls=":", lw=1.0, label=f"g required = {g_req:g}")
+    unit = "Pa" if key == "q" else "m/s"
+    for ax in (ax_g, ax_f):
+        ax.axvline(clear[f"limit_{key}"], color="k", ls="--", lw=0.8,
+                   label=f"limit {clear[f'limit_{key}']:.4g} {unit}")
+        ax.axvline(clear[f"required_flutter_{key}"], color="tab:red", ls="--", lw=0.8,
+                   label=f"required flutter margin {clear[f'required_flutter_{key}']:.4g} {unit}")
+        if clear[f"flutter_{key}"] is not None:
+            ax.axvline(clear[f"flutter_{key}"], color="tab:purple", ls="-.", lw=0.8,
+                       label=f"flutter {clear[f'flutter_{key}']:.4g} {unit}")
+        ax.grid(True, alpha=0.3)
+    ax_g.set(ylabel="structural damping g = 2ζ [-] (g > 0 stable)",
+             ylim=(min(-0.1, ax_g.get_ylim()[0]), min(max(0.3, 4 * g_req), 2.05)))
+    ax_f.set(xlabel=_AXIS[result.vary], ylabel="frequency [Hz]")
+    verdict = "PASS" if clear["pass"] else "FAIL"
+    _legend(fig, ax_g, ax_f)
+    _save(plt, fig, path, suptitle=title or f"{result.model}: {'q' if key == 'q' else 'V'}-g "
+          f"and {'q' if key == 'q' else 'V'}-f, clearance {verdict}")
+
+
+def plot_nyquist_nichols(data, path, title=None):
+    """Nyquist (Re/Im of L(jω), ω ≥ 0 solid, ω ≤ 0 dotted, the critical point −1 and the
+    unit circle) and Nichols (phase [deg] vs gain [dB], critical point (−180°, 0 dB)) of
+    the loop transfers in ``data`` (dicts of :func:`asecli.closedloop.margins.nyquist_data`)."""
+    plt = _pyplot()
+    fig, (ax_n, ax_c) = plt.subplots(1, 2, figsize=(12, 5))
+    t = np.linspace(0, 2 * np.pi, 361)
+    ax_n.plot(np.cos(t), np.sin(t), color="0.6", lw=0.8, label="unit circle")
+    for d in data:
+        L = np.asarray(d["re"]) + 1j * np.asarray(d["im"])
+        line, = ax_n.plot(L.real, L.imag, lw=1.2, label=f"q = {d['q']:.0f} Pa")
+        ax_n.plot(L.real, -L.imag, ":", lw=0.8, color=line.get_color())
+        phase = np.degrees(np.unwrap(np.angle(L)))
+        phase -= 360.0 * np.round((phase[0] + 180.0) / 360.0)  # start within ±180° of −180°
+        ax_c.plot(phase, 20 * np.log10(np.abs(L)), color=line.get_color())
+    ax_n.plot([-1], [0], "r+", ms=12, mew=2, label="critical point")
+    lo, hi = ax_c.get_xlim()
+    crit = np.arange(-180.0 + 360.0 * np.ceil((lo + 180.0) / 360.0), hi, 360.0)
+    ax_c.plot(crit, np.zeros_like(crit), "r+", ms=12, mew=2)  # −180° + k·360°
+    ax_n.set(xlabel="Re L(jω) [-]", ylabel="Im L(jω) [-]", title="Nyquist", xlim=(-3, 3),
+             ylim=(-3, 3), aspect="equal")
+    ax_c.set(xlabel="phase of L(jω) [deg]", ylabel="gain of L(jω) [dB]", title="Nichols",
+             ylim=(-40, 40))
+    for ax in (ax_n, ax_c):
+        ax.grid(True, alpha=0.3)
+    _legend(fig, ax_n)
+    _save(plt, fig, path, suptitle=title or "Loop broken at the actuator current input")

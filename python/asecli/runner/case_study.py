@@ -286,6 +286,7 @@ def _run_record(r, q, sensor, freeplay) -> dict:
     keep = slice(None, None, max(1, int(round(r.output_rate_hz / 250.0))))
     return {"q": float(q), "sensor": sensor, "freeplay_deg": float(freeplay),
             "completed": r.completed, "message": r.message, "step": r.step,
+            "diverged": r.diverged,
             "lco": r.lco.to_dict() if r.lco else None,
             "max_torque_Nm": float(abs(h["torque"]).max()) if len(h["torque"]) else None,
             "history": {"t": h["t"][keep].tolist(), "alpha": h["alpha"][keep].tolist(),
@@ -396,7 +397,12 @@ def run_case(case, out: Optional[Path] = None, *, grid: Grid = FULL,
         design, analysis, sim, q_study, controller = _stages(runner, path, c, inputs, grid,
                                                              timeout)
     s = analysis["summary"]
-    summary = {"case": label, "title": c.title, "grid": grid.name,
+    # The analysis stage ran in a worker or came from the cache: its warnings are issued
+    # again here, where the command line reports them (and --strict refuses them).
+    from ..engine import validity
+
+    found = [validity.issue(w["code"], w["message"]).to_dict() for w in s.get("warnings", [])]
+    summary = {"case": label, "title": c.title, "grid": grid.name, "warnings": found,
                "settings": c.to_dict(), "design": design, "analysis": s,
                "simulations": _without_histories(sim), "q_study": q_study,
                "stages": runner.log, "time_s": time.perf_counter() - t0}

@@ -27,7 +27,8 @@ import numpy as np
 
 from .. import _core
 from ..errors import InvalidInput, NumericalError
-from ..defaults import FREEPLAYS_DEG, SAMPLE_RATE_HZ, SIM_MAX_RECORD_BYTES
+from ..defaults import (FREEPLAYS_DEG, SAMPLE_RATE_HZ, SIM_DIVERGED_PITCH_DEG,
+                        SIM_MAX_RECORD_BYTES)
 
 __all__ = ["SimulationResult", "LcoReport", "SignalLco", "simulate_model", "simulate_case",
            "lco_sweep", "LcoSweep", "LcoSweepPoint", "df_tolerance_deg", "harmonics",
@@ -234,7 +235,10 @@ class SimulationResult:
     engine's names t, h, alpha, theta, gap, alpha_dot, current, torque, sensor, command,
     z_q_h, z_q_alpha, mode) at the output rate, with left limits at held-input updates
     (controller samples, pulse edges). ``completed`` False marks a partial result: a
-    numerical failure stopped the run at ``t_reached`` and ``message`` says why."""
+    numerical failure stopped the run at ``t_reached`` and ``message`` says why.
+    ``diverged``: the fin pitch travel ``max_pitch_deg`` (max |α|) exceeds
+    SIM_DIVERGED_PITCH_DEG or the oscillation grows (LCO status "growing"); the step
+    metrics that would be percentages of a divergence are then None."""
 
     model: str
     loop: str
@@ -255,6 +259,8 @@ class SimulationResult:
     sensitivity: Optional[dict]
     settings: dict
     wall_seconds: float
+    diverged: bool = False
+    max_pitch_deg: float = 0.0
 
     @property
     def partial(self) -> bool:
@@ -291,7 +297,9 @@ class SimulationResult:
                                  for t, a, b in self.events[:10]],
                 "lco": self.lco.to_dict() if self.lco else None,
                 "step": self.step, "sensitivity": self.sensitivity,
-                "settings": self.settings, "wall_seconds": self.wall_seconds}
+                "settings": self.settings, "wall_seconds": self.wall_seconds,
+                "diverged": self.diverged, "max_pitch_deg": _nan_to_none(self.max_pitch_deg),
+                "diverged_pitch_limit_deg": SIM_DIVERGED_PITCH_DEG}
 
 
 def _stats(s) -> dict:
@@ -410,12 +418,29 @@ def _run(engine, build, name, loop, freeplay_deg, settings, *, fraction, sensiti
     if check and raw.completed and lco is not None:
         sens = _sensitivity(engine, build, hist, lco)
     t_reached = float(hist["t"][-1]) if len(hist["t"]) else 0.0
+    max_pitch, diverged = _divergence(hist, lco)
+    if step_rep is not None:
+        step_rep["diverged"] = diverged
+        if diverged:  # metrics of a response that has left the linear fin behind
+            step_rep.update(rise_time_s=None, settling_time_s=None, overshoot_pct=None,
+                            ess_mean_deg=None, ess_half_pp_deg=None)
     return SimulationResult(
         name, loop, "cvode" if opts.integrator == _core.Integrator.cvode else "exact",
         float(opts.q), float(opts.speed), float(freeplay_deg), float(opts.t_end),
         float(opts.output_rate), bool(raw.completed), raw.message, t_reached, _stats(raw.stats),
         [(e.t, e.from_mode, e.to_mode) for e in raw.events], hist, lco, step_rep, sens,
-        settings, time.perf_counter() - t0)
+        settings, time.perf_counter() - t0, diverged, max_pitch)
+
+
+def _divergence(hist, lco) -> tuple:
+    """(max |α| [deg], diverged): pitch travel beyond SIM_DIVERGED_PITCH_DEG or a growing
+    oscillation."""
+    alpha = np.asarray(hist["alpha"])
+    travel = float(np.max(np.abs(alpha)) * DEG) if alpha.size else 0.0
+    if not math.isfinite(travel):
+        return travel, True
+    growing = lco is not None and lco.status == "growing"
+    return travel, bool(travel > SIM_DIVERGED_PITCH_DEG or growing)
 
 
 def _sensitivity(engine, build, hist, lco) -> dict:

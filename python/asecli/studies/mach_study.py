@@ -17,6 +17,7 @@ import numpy as np
 
 from .. import _core
 from ..errors import InvalidInput, NumericalError
+from ..engine import validity
 from ..engine.flutter import flutter
 from ..engine.matchpoint import mach_envelope, matchpoint
 from ..engine.model import Model, load_model
@@ -152,41 +153,44 @@ def run_mach_study(model_path, machs, out_dir, quiet=False) -> Path:
         if not quiet:
             print(msg, file=sys.stderr, flush=True)
 
-    log(f"Mach lines and match points at M {', '.join(f'{x:g}' for x in machs)}")
-    env = mach_envelope(model, machs, ENVELOPE_ALTITUDES,
-                        progress=ProgressBar("envelope", not quiet))
-    plot_mach_envelope(env, out / "envelope.png")
-    (out / "envelope.json").write_text(json.dumps(env.to_dict(), indent=2, allow_nan=False))
+    with validity.collecting() as found:
+        log(f"Mach lines and match points at M {', '.join(f'{x:g}' for x in machs)}")
+        env = mach_envelope(model, machs, ENVELOPE_ALTITUDES,
+                            progress=ProgressBar("envelope", not quiet))
+        plot_mach_envelope(env, out / "envelope.png")
+        (out / "envelope.json").write_text(json.dumps(env.to_dict(), indent=2, allow_nan=False))
 
-    per_mach, figures = [], []
-    bar = ProgressBar("per-Mach checks", not quiet)
-    for i, mach in enumerate(machs):
-        m = _variant(model, mach)
-        entry = {"mach": mach, "aero": m.aero_info(), "lags": _lag_count(m),
-                 "match": next(ln["match"] for ln in env.lines if ln["mach"] == mach),
-                 "mu_vs_pk": _mu_vs_pk(m)}
-        name = f"indicial_M{mach:g}.png"
-        plot_indicial(_indicial_curves(m), out / name,
-                      title=f"{model.name}: indicial functions (EA notation) at M {mach:g}")
-        figures.append((name, f"Indicial functions at M {mach:g}"))
-        if m.aero.source in ("mazelsky-drischler", "generic-subsonic"):
-            entry["reduction"] = _reduction_table(model, mach)
-        if mach >= 1.0:
-            entry["supersonic"] = _supersonic(model, mach)
-        per_mach.append(entry)
-        bar(i + 1, len(machs))
-    summary = {"model": model.name, "regime": model.regime, "source": str(model_path),
-               "machs": per_mach}
-    if any(abs(x - 0.5) < 1e-9 for x in machs) and model.data.aero.indicial in (
-            "auto", "mazelsky-drischler"):
-        log("effect of the corrected M 0.5 phi'_cMq row")
-        summary["m4_correction"] = _m4_effect(model)
+        per_mach, figures = [], []
+        bar = ProgressBar("per-Mach checks", not quiet)
+        for i, mach in enumerate(machs):
+            m = _variant(model, mach)
+            entry = {"mach": mach, "aero": m.aero_info(), "lags": _lag_count(m),
+                     "match": next(ln["match"] for ln in env.lines if ln["mach"] == mach),
+                     "mu_vs_pk": _mu_vs_pk(m)}
+            name = f"indicial_M{mach:g}.png"
+            plot_indicial(_indicial_curves(m), out / name,
+                          title=f"{model.name}: indicial functions (EA notation) at M {mach:g}")
+            figures.append((name, f"Indicial functions at M {mach:g}"))
+            if m.aero.source in ("mazelsky-drischler", "generic-subsonic"):
+                entry["reduction"] = _reduction_table(model, mach)
+            if mach >= 1.0:
+                entry["supersonic"] = _supersonic(model, mach)
+            per_mach.append(entry)
+            bar(i + 1, len(machs))
+        summary = {"model": model.name, "regime": model.regime, "source": str(model_path),
+                   "machs": per_mach}
+        if any(abs(x - 0.5) < 1e-9 for x in machs) and model.data.aero.indicial in (
+                "auto", "mazelsky-drischler"):
+            log("effect of the corrected M 0.5 phi'_cMq row")
+            summary["m4_correction"] = _m4_effect(model)
+    summary["warnings"] = found
     from ..report import provenance
 
     summary["provenance"] = provenance.collect([model_path])
     (out / "summary.json").write_text(json.dumps(summary, indent=2, allow_nan=False))
     write_report(out, f"Compressible flutter study: {model.name}",
-                 _markdown(summary) + ["", *provenance.markdown(summary["provenance"])],
+                 _markdown(summary) + ["", *validity.warnings_markdown(found),
+                                       *provenance.markdown(summary["provenance"])],
                  [("envelope.png", "Flutter envelope: one line per Mach, match points")]
                  + figures)
     return out / "report.html"

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..engine import validity
 from ..engine.flutter import divergence, envelope, flutter, sweep
 from ..engine.lco import keq_scan, lco, lco_vs_q
 from ..engine.model import load_model
@@ -33,8 +34,6 @@ def _flutter_table(model):
 
 
 def run_study(model_path, out_dir, quiet=False) -> Path:
-    from ..report.plots import plot_envelope, plot_keq_scan, plot_lco_curves, plot_sweep
-
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     m = load_model(model_path)
@@ -45,12 +44,28 @@ def run_study(model_path, out_dir, quiet=False) -> Path:
             print(msg, file=sys.stderr, flush=True)
 
 
+    with validity.collecting() as found:
+        summary = _compute(m, model_path, cond, out, quiet, log)
+    summary["warnings"] = found
+    (out / "summary.json").write_text(json.dumps(summary, indent=2, allow_nan=False))
+    _write_report(out, summary)
+    return out / "report.html"
+
+
+def _compute(m, model_path, cond, out, quiet, log) -> dict:
+    """The study's results (figures written into ``out``) as the summary dict."""
+    from ..report.plots import plot_envelope, plot_keq_scan, plot_lco_curves, plot_sweep
+
     log("flutter points (μ, p, p-k, k methods; vary q and speed)")
     table = _flutter_table(m)
+
+    def first(r, key):  # the first flutter point above a stable start
+        return r["upper"][key] if r["upper"] and not r["unstable_at_start"] else None
+
     ref = next(r for r in table if r["vary"] == "q" and r["method"] == "mu")
-    q_f = ref["upper"]["q"] if ref["upper"] else 4 * cond.q
+    q_f = first(ref, "q") or 4 * cond.q
     U_ref = next(r for r in table if r["vary"] == "speed" and r["method"] == "p")
-    U_f = U_ref["upper"]["speed"] if U_ref["upper"] else 3 * cond.speed
+    U_f = first(U_ref, "speed") or 3 * cond.speed
 
     log("p-method sweeps")
     sq = sweep(m, vary="q", start=0.0, stop=1.5 * q_f, points=1001,
@@ -88,11 +103,9 @@ def run_study(model_path, out_dir, quiet=False) -> Path:
         "lco": {"q": q_lco, "points": lco_point, "curves": [c.to_dict() for c in curves]},
         "provenance": provenance.collect([model_path]),
     }
-    (out / "summary.json").write_text(json.dumps(summary, indent=2, allow_nan=False))
     (out / "sweep_q.json").write_text(json.dumps(sq.to_dict(), allow_nan=False))
     (out / "sweep_speed.json").write_text(json.dumps(su.to_dict(), allow_nan=False))
-    _write_report(out, summary)
-    return out / "report.html"
+    return summary
 
 
 def _cell(x, fmt):
@@ -113,6 +126,9 @@ def _write_report(out: Path, s: dict):
         md.append(f"| {r['vary']} | {r['method']} | {_cell(u and u['q'], '.2f')} | "
                   f"{_cell(u and u['speed'], '.3f')} | {_cell(u and u['frequency_hz'], '.4f')} | "
                   f"{u['mode'] if u else '—'} | {_cell(lo and lo['q'], '.2f')} |")
+    if any(r["unstable_at_start"] for r in s["flutter"]):
+        md += ["", "The flight point is already unstable: the q and lower q columns are the "
+                   "nearest boundaries, where the system becomes stable."]
     md += ["", "Divergence: " + (f"q_D = {s['divergence_q']:.2f} Pa" if s["divergence_q"]
                                  else "none (elastic axis ahead of the aerodynamic centre)"), "",
            "## Sweeps", "", "![sweep in q](sweep_q.png)", "", "![sweep in U](sweep_speed.png)", "",
@@ -128,5 +144,6 @@ def _write_report(out: Path, s: dict):
         for b in p["lco"]:
             md.append(f"| {p['freeplay_deg']} | {b['k_eq']:.4g} | {b['frequency_hz']:.4f} | "
                       f"{b['amplitude_deg']:.4f} | {'yes' if b['stable'] else 'no'} |")
-    md += ["", "![LCO amplitude vs q](lco_vs_q.png)", "", *provenance.markdown(s["provenance"])]
+    md += ["", "![LCO amplitude vs q](lco_vs_q.png)", "",
+           *validity.warnings_markdown(s["warnings"]), *provenance.markdown(s["provenance"])]
     write_report(out, f"Flutter study: {s['model']} ({s['regime']})", md)

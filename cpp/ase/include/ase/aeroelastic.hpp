@@ -18,6 +18,8 @@ struct DqLft {
     StateSpace P;
     double speed = 0;  // [m/s]
     double q0 = 0;     // [Pa]
+    // Structural mass matrix of (h, alpha) [kg, kg m, kg m^2], for mode labels.
+    Eigen::Matrix2d structural_mass = Eigen::Matrix2d::Zero();
 
     // A of F_u(P, δq I2); throws NumericalError if I - δq D11 is singular.
     Eigen::MatrixXd closed_a(double delta_q) const;

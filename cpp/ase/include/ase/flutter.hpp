@@ -51,11 +51,18 @@ struct SearchOptions {
     // crossing.
     bool adaptive_scan = false;
     int max_stride = 8;
+    // Start already unstable: false stops there (unstable_at_start, no crossings: what the
+    // match-point and closed-loop drivers expect); true scans on from the start in each
+    // direction for the first sign change, the boundary of the unstable region that holds
+    // the start (upper/lower are then where the system becomes stable).
+    bool boundary_when_unstable = false;
 };
 
 struct SearchResult {
     double lo = 0, hi = 0;      // searched range of the varied quantity
     bool unstable_at_start = false;
+    // Nearest sign change of the margin on each side of the start: stable -> unstable from
+    // a stable start, unstable -> stable from an unstable one (boundary_when_unstable).
     std::optional<Crossing> upper, lower;
     int upper_crossings = 0;    // sign changes seen on the scan above / below the start
     int lower_crossings = 0;

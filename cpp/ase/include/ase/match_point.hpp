@@ -29,7 +29,9 @@ struct MatchOptions {
     double relaxation = 0.8;         // of the iteration, as in the flutter-speed iteration
     int max_iterations = 100;
     int scan_points = 16;            // coarse altitude scan bracketing the match point
-    // μ-searches in q at each airspeed: 0.01 Pa, the flutter root tracked by Newton.
+    // μ-searches in q at each airspeed: 0.01 Pa. Newton: the flutter root followed from
+    // iterate to iterate, a full search confirming the last; any other algorithm: a full
+    // μ-search at every iterate.
     SearchOptions search{0.01, 16, true, SearchAlgorithm::Newton, 200};
 };
 
