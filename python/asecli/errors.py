@@ -6,7 +6,16 @@ re-exported here so that callers catch one module's types.
 """
 from ._core import InvalidInput, NumericalError
 
-__all__ = ["InvalidInput", "NumericalError", "AsecliWarning"]
+__all__ = ["InvalidInput", "NumericalError", "AsecliWarning", "one_line"]
+
+
+def one_line(e) -> str:
+    """The message of exception ``e`` on one line (the command line's error line, a
+    failed campaign sample's message)."""
+    # Library messages may list several problems on indented "- " bullet lines; only the
+    # bullet goes, so an option name such as "--jobs" keeps its dashes.
+    parts = (part.strip() for part in str(e).splitlines())
+    return "; ".join(p[2:].lstrip() if p.startswith("- ") else p for p in parts if p)
 
 
 class AsecliWarning(UserWarning):

@@ -11,10 +11,10 @@ from __future__ import annotations
 
 import sys
 
-from . import openloop, runner, simulate, synthesis
+from . import campaign, openloop, runner, simulate, synthesis
 from .common import RAW, Parser, VersionAction, run
 
-GROUPS = (openloop, synthesis, simulate, runner)
+GROUPS = (openloop, synthesis, simulate, runner, campaign)
 
 
 def build_parser() -> Parser:

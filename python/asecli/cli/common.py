@@ -100,8 +100,13 @@ def runner_options(p):
                         "folder that holds another command's report (overwritten)")
     p.add_argument("--cache", metavar="DIR",
                    help="stage cache (default $ASECLI_CACHE or ~/.cache/asecli)")
-    p.add_argument("--jobs", type=int, default=1, metavar="N",
-                   help="worker processes for independent stages/cases (default 1)")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--jobs", type=int, metavar="N",
+                       help="local Dask worker processes for independent stages/cases "
+                            "(default 1)")
+    where.add_argument("--scheduler", metavar="ADDRESS",
+                       help="run on the existing Dask cluster of this scheduler "
+                            "(tcp://host:port) instead of local workers")
     p.add_argument("--reference", metavar="FILE",
                    help="TOML/JSON of reference values keyed like case_summary.json: adds "
                         "'ours vs reference' columns")
@@ -215,10 +220,10 @@ def report_folder_options(p, option="report", default=None):
 def input_files(a) -> list:
     """The input files named by the parsed command line ``a``: model, case (a number is
     the bundled file; ``reproduce``: its bundled cases) and the model file it names,
-    controller, reference. Names that do not resolve are left to the command to report."""
+    controller, reference, campaign file. Names that do not resolve are left to the command to report."""
     from pathlib import Path
 
-    files = [getattr(a, k, None) for k in ("model", "controller", "reference")]
+    files = [getattr(a, k, None) for k in ("model", "controller", "reference", "campaign")]
     cases = [getattr(a, "case", None), getattr(a, "target", None)]
     if getattr(a, "command", None) == "reproduce":
         cases += [str(n) for n in (a.cases or range(1, 14))]
@@ -234,19 +239,22 @@ def input_files(a) -> list:
             except InvalidInput:
                 continue
         files += [spec, _case_model(Path(spec))]
+    if getattr(a, "campaign", None) is not None:
+        files.append(_case_model(Path(a.campaign), table="base", key="model"))
     return [f for f in files if f is not None]
 
 
-def _case_model(path):
-    """The model file a case file names (``[model] file``, relative to the case), or
-    None when ``path`` is no readable case file; a model file passes as None."""
+def _case_model(path, table="model", key="file"):
+    """The model file a case file names (``[model] file``, relative to the case; a
+    campaign file: ``[base] model``), or None when ``path`` is no readable file that
+    names one; a model file passes as None."""
     import tomllib
 
     try:
-        model = tomllib.loads(path.read_text()).get("model", {})
+        model = tomllib.loads(path.read_text()).get(table, {})
     except (OSError, ValueError, UnicodeDecodeError):
         return None
-    name = model.get("file") if isinstance(model, dict) else None
+    name = model.get(key) if isinstance(model, dict) else None
     return path.parent / name if isinstance(name, str) else None
 
 
@@ -258,7 +266,8 @@ def _report_identity(a) -> dict:
     if a.command == "reproduce":
         return {"command": a.command, "input": "cases " + (
             " ".join(map(str, sorted(set(a.cases)))) if a.cases else "1-13")}
-    spec = getattr(a, "case", None) or getattr(a, "model", None)
+    spec = (getattr(a, "case", None) or getattr(a, "model", None)
+            or getattr(a, "campaign", None))
     if spec is not None and spec.isdigit():
         from ..errors import InvalidInput
         from ..io.cases import bundled_case
@@ -358,10 +367,10 @@ def _run_recorded(a) -> None:
 # --- errors ---------------------------------------------------------------------------
 
 def one_line(e) -> str:
-    # Library messages may list several problems on indented "- " bullet lines; only the
-    # bullet goes, so an option name such as "--jobs" keeps its dashes.
-    parts = (part.strip() for part in str(e).splitlines())
-    return "; ".join(p[2:].lstrip() if p.startswith("- ") else p for p in parts if p)
+    """:func:`asecli.errors.one_line`, imported when called: this module loads no engine."""
+    from ..errors import one_line as joined
+
+    return joined(e)
 
 
 def run(args) -> int:

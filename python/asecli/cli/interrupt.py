@@ -5,9 +5,10 @@ Python runs a signal handler only between bytecodes of the main thread, so a SIG
 arrives while the engine computes (the GIL released, maybe for minutes) would wait for
 the call to return. The C-level handler still writes the signal number to the wake-up fd
 at once; a watchdog thread reads it and, if the main thread has not raised
-KeyboardInterrupt within :data:`GRACE_S`, stops the children and exits itself. When the
-main thread does raise, the command's ``finally`` blocks stop the workers (the case
-runner's pool, the synthesis worker) and :func:`asecli.cli.common.run` prints the line.
+KeyboardInterrupt within :data:`GRACE_S`, stops the children (the local Dask cluster's
+worker processes are ``multiprocessing`` children of this one) and exits itself. When the
+main thread does raise, the command's ``finally`` blocks stop the workers (the local Dask
+cluster, the synthesis worker) and :func:`asecli.cli.common.run` prints the line.
 Cache entries are written atomically, so either exit leaves the cache consistent.
 """
 from __future__ import annotations

@@ -13,7 +13,8 @@ def register(sub):
                                     "asecli case 3 --report out/case03 --jobs 2 --reference "
                                     "published.toml",
                                     "asecli case data/cases/case10.toml --report out/case10 "
-                                    "--quick"))
+                                    "--quick",
+                                    "asecli case 1 --scheduler tcp://10.0.0.5:8786"))
     c.add_argument("case", help="1-13 (bundled case) or a case file")
     runner_options(c)
     r = add_command(sub, "reproduce", cmd_reproduce,
@@ -32,6 +33,8 @@ def _setup(a):
 
     from ..defaults import MAX_JOBS
 
+    if a.jobs is None:
+        a.jobs = 1  # None only tells an explicit --jobs (excluded with --scheduler) apart
     if not 1 <= a.jobs <= MAX_JOBS:
         from ..errors import InvalidInput
 
@@ -54,7 +57,7 @@ def cmd_case(a):
 
     grid, cache, ref = _setup(a)
     s = run_case(case_arg(a.case), a.report, grid=grid, cache=cache, jobs=a.jobs,
-                 timeout=a.timeout, reference=ref, progress=stage(a))
+                 timeout=a.timeout, reference=ref, progress=stage(a), scheduler=a.scheduler)
     d, an = s["design"], s["analysis"]
 
     def lim(q, f):
@@ -80,7 +83,8 @@ def cmd_reproduce(a):
 
     grid, cache, ref = _setup(a)
     s = reproduce(a.report, cases=a.cases or ALL_CASES, grid=grid, cache=cache, jobs=a.jobs,
-                  timeout=a.timeout, reference=ref, progress=progress_bar(a), say=stage(a))
+                  timeout=a.timeout, reference=ref, progress=progress_bar(a), say=stage(a),
+                  scheduler=a.scheduler)
 
     def q(x):
         return "none in range" if x is None else f"{x:.1f} Pa"

@@ -23,7 +23,8 @@ from ..errors import InvalidInput
 from ..defaults import SAMPLE_RATE_HZ
 
 __all__ = ["Controller", "DEFAULT_RATE_HZ", "make_controller", "discretise",
-           "synthesis_provenance", "save_controller", "load_controller"]
+           "synthesis_provenance", "save_controller", "load_controller",
+           "controller_from_dict"]
 
 FORMAT = "asecli-controller"
 VERSION = 1
@@ -203,8 +204,6 @@ def load_controller(path) -> Controller:
         matrices of the wrong shape or non-finite, or a discrete half that is not the
         Tustin discretisation of the continuous one; the message names file and key.
     """
-    import control as ct
-
     path = Path(path)
     try:
         data = json.loads(path.read_text())
@@ -212,6 +211,14 @@ def load_controller(path) -> Controller:
         raise InvalidInput(f"{path}: no such controller file") from None
     except (json.JSONDecodeError, UnicodeDecodeError) as e:
         raise InvalidInput(f"{path}: not valid JSON ({e})") from None
+    return controller_from_dict(data, path)
+
+
+def controller_from_dict(data, path="controller data") -> Controller:
+    """The controller of ``data``, a controller file's parsed JSON (e.g. from
+    :meth:`Controller.to_dict`), checked as :func:`load_controller` checks a file;
+    ``path`` names the source in the messages."""
+    import control as ct
 
     def get(obj, key, where=""):
         if not isinstance(obj, dict) or key not in obj:

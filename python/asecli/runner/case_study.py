@@ -4,16 +4,17 @@ controller (docs/user-guide.md: Closed-loop analyses), the typical simulations (
 q-method H∞/H2 cases of Model 1, the q_cont/q_dist study.
 
 Each stage's result is cached on disk (:mod:`asecli.runner.cache`) under a key made of its
-inputs, so a report is redrawn without recomputation; independent stages run in
-worker processes (in parallel when ``jobs`` > 1). Results do not depend on ``jobs``:
-every stage is a deterministic function of its inputs (seeded sensor noise), and it is
-computed in a fresh process whose numeric libraries are held to one thread
-(:func:`worker_pool`), whatever the calling process has loaded.
+inputs, so a report is redrawn without recomputation; the stages to compute run as
+tasks on Dask workers (:mod:`asecli.runner.cluster`: a local cluster of ``jobs`` worker
+processes, or an existing scheduler), independent ones in parallel. Results do not depend
+on ``jobs`` or on the cluster: every stage is a deterministic function of its inputs
+(seeded sensor noise), computed in a worker process whose numeric libraries are held to
+one thread, whatever the calling process has loaded. The cluster is started only when a
+stage is not in the cache, so a redraw starts no processes.
 """
 from __future__ import annotations
 
 import dataclasses
-import os
 import time
 import contextlib
 from pathlib import Path
@@ -24,46 +25,7 @@ from ..errors import InvalidInput
 from ..lti.abscissa import spectral_abscissa
 from ..defaults import FREEPLAYS_DEG, MAX_JOBS, STEP_Q
 
-__all__ = ["Grid", "FULL", "QUICK", "run_case", "case_inputs", "worker_pool"]
-
-# Environment variables of the BLAS/LAPACK thread pools. A threaded BLAS may sum in a
-# different order from run to run, and bisections and scans can amplify last-bit
-# differences; one thread per process makes results identical for any --jobs.
-_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
-
-
-def _ignore_sigint():
-    # Ctrl-C reaches the whole process group: the parent alone handles it and terminates
-    # the pool, so a worker prints no traceback of its own.
-    import signal
-
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
-@contextlib.contextmanager
-def worker_pool(jobs: int):
-    """A pool of ``jobs`` spawned worker processes whose BLAS/OpenMP pools hold one
-    thread. The variables are set only while the pool starts its workers (all at once),
-    so the caller's environment is left as it was."""
-    import multiprocessing
-
-    saved = {v: os.environ.get(v) for v in _THREAD_VARS}
-    os.environ.update({v: "1" for v in _THREAD_VARS})
-    try:
-        # Fresh interpreters: forking a process whose BLAS and engine may hold threads or
-        # locks can deadlock the child.
-        pool = multiprocessing.get_context("spawn").Pool(jobs, initializer=_ignore_sigint)
-    finally:
-        for v, x in saved.items():
-            if x is None:
-                os.environ.pop(v, None)
-            else:
-                os.environ[v] = x
-    try:
-        yield pool
-    finally:
-        pool.terminate()
-        pool.join()
+__all__ = ["Grid", "FULL", "QUICK", "run_case", "case_inputs"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -297,10 +259,12 @@ def _run_record(r, q, sensor, freeplay) -> dict:
 # Driver
 # ----------------------------------------------------------------------------------
 class _Runner:
-    """Runs a stage from the cache or by computing it (in a worker pool if given)."""
+    """Runs a stage from the cache or by computing it: as a task on the Dask client that
+    ``connect()`` opens at the first stage to compute, or here when ``connect`` is None."""
 
-    def __init__(self, cache: StageCache, pool, say):
-        self.cache, self.pool, self.say = cache, pool, say
+    def __init__(self, cache: StageCache, connect: Optional[Callable], say):
+        self.cache, self.connect, self.say = cache, connect, say
+        self.client = None
         self.log = {}
 
     def start(self, stage: str, inputs, fn: Callable, *args):
@@ -312,7 +276,12 @@ class _Runner:
             return _Done(hit), key
         self.say(f"{stage}: computing")
         t0 = time.perf_counter()
-        fut = self.pool.apply_async(fn, args) if self.pool else _Done(fn(*args))
+        if self.connect is None:
+            fut = _Done(fn(*args))
+        else:
+            self.client = self.client or self.connect()
+            # pure=False: a stage is submitted once per run, never deduplicated by Dask
+            fut = self.client.submit(fn, *args, pure=False)
         return _Pending(self, stage, key, fut, t0), key
 
 
@@ -325,15 +294,13 @@ class _Done:
     def result(self):
         return self.value
 
-    get = result
-
 
 class _Pending:
     def __init__(self, runner, stage, key, fut, t0):
         self.runner, self.stage, self.key, self.fut, self.t0 = runner, stage, key, fut, t0
 
     def result(self):
-        value = self.fut.get()
+        value = self.fut.result()
         result, files = value if isinstance(value, tuple) else (value, ())
         dt = time.perf_counter() - self.t0
         self.runner.cache.store(self.stage, self.key, result, files)
@@ -371,29 +338,42 @@ def _stages(runner: _Runner, path: Path, c, inputs: dict, grid: Grid, timeout: f
 
 def run_case(case, out: Optional[Path] = None, *, grid: Grid = FULL,
              cache: Optional[StageCache] = None, jobs: int = 1, timeout: float = 600.0,
-             reference=None, progress=None, isolate: bool = True) -> dict:
+             reference=None, progress=None, isolate: bool = True,
+             scheduler: Optional[str] = None) -> dict:
     """Run one case study; write its report into ``out`` when given. Returns the case
     summary (also ``out/case_summary.json``).
 
     ``case`` is a case file or a bundled case number; ``cache`` defaults to the user
     cache directory; ``reference`` is a loaded reference file
     (:func:`asecli.io.reference.load_reference`) whose entries for this case are compared.
-    The stages are computed in ``jobs`` fresh worker processes held to one BLAS thread
-    (:func:`worker_pool`); ``isolate`` False computes them here instead (for a caller
-    that is such a worker)."""
+    The stages are computed on a local Dask cluster of ``jobs`` worker processes held to
+    one BLAS thread, or on the existing cluster of ``scheduler`` (``tcp://host:port``;
+    its workers must see the case and cache paths); even ``jobs`` = 1 computes in a
+    worker, so a result never depends on what this process has loaded. ``isolate``
+    False computes them here instead (for a caller that is such a worker)."""
     from ..io.cases import case_file, load_case
 
     say = progress or (lambda msg: None)
     if not (isinstance(jobs, int) and 1 <= jobs <= MAX_JOBS):
         raise InvalidInput(f"jobs = {jobs!r}: must be an integer in [1, {MAX_JOBS}]")
+    if scheduler is not None and jobs != 1:
+        raise InvalidInput("jobs and scheduler exclude each other: an existing cluster has "
+                           "its own workers")
     path = case_file(case)
     c = load_case(path)
     label = c.number if c.number is not None else path.stem
     cache = cache or StageCache()
     inputs = case_inputs(c)
     t0 = time.perf_counter()
-    with worker_pool(jobs) if isolate else contextlib.nullcontext() as pool:
-        runner = _Runner(cache, pool, lambda m: say(f"case {label}: {m}"))
+    with contextlib.ExitStack() as stack:
+        # Leaving the stack (also on Ctrl-C) closes the client and stops a local cluster.
+        connect = None
+        if isolate:
+            from .cluster import dask_client
+
+            def connect():
+                return stack.enter_context(dask_client(None if scheduler else jobs, scheduler))
+        runner = _Runner(cache, connect, lambda m: say(f"case {label}: {m}"))
         design, analysis, sim, q_study, controller = _stages(runner, path, c, inputs, grid,
                                                              timeout)
     s = analysis["summary"]

@@ -1,9 +1,10 @@
 """``asecli reproduce``: every case study (:mod:`asecli.runner.case_study`) and the comparison
 across controller types and flutter-suppression methods: linear stability, linear
 performance and nonlinear (LCO) tables, and the flutter-envelope overlays of all
-controllers per regime. Cases run in ``jobs`` fresh worker processes held to one BLAS
-thread (:func:`asecli.runner.case_study.worker_pool`); the tables are assembled in case order,
-so the report does not depend on ``jobs``."""
+controllers per regime. Each case is one task on Dask workers held to one BLAS thread
+(:mod:`asecli.runner.cluster`: a local cluster of ``jobs`` worker processes, or an
+existing scheduler); the tables are assembled in case order, so the report does not
+depend on ``jobs``, on the cluster or on the order in which cases finish."""
 from __future__ import annotations
 
 import json
@@ -12,7 +13,8 @@ from pathlib import Path
 from typing import Optional, Sequence
 
 from ..report.case_report import reference_rows, stage_note
-from ..runner.case_study import FULL, Grid, run_case, worker_pool
+from ..runner.case_study import FULL, Grid, run_case
+from ..runner.cluster import dask_client
 from ..runner.cache import StageCache
 from ..defaults import MAX_JOBS
 from ..errors import InvalidInput, NumericalError
@@ -37,23 +39,36 @@ def _case_job(task) -> dict:
 
 def reproduce(out: Optional[Path] = None, *, cases: Sequence[int] = ALL_CASES,
               grid: Grid = FULL, cache: Optional[StageCache] = None, jobs: int = 1,
-              timeout: float = 600.0, reference=None, progress=None, say=None) -> dict:
+              timeout: float = 600.0, reference=None, progress=None, say=None,
+              scheduler: Optional[str] = None) -> dict:
     """Run ``cases`` (bundled numbers) and, with ``out``, write each case's report in
     ``out/caseNN`` and the comparison report in ``out``. A case whose computation fails
-    is reported as such and the others still run. ``progress(done, total)`` and
-    ``say(message)`` report on the run."""
+    (or whose worker Dask gives up on) is reported as such and the others still run.
+    The cases run on a local cluster of ``jobs`` workers, or on the existing cluster of
+    ``scheduler`` (``tcp://host:port``; its workers must see ``out`` and the cache).
+    ``progress(done, total)`` and ``say(message)`` report on the run."""
     cases = list(cases)
     if not cases or any(not (isinstance(n, int) and n in ALL_CASES) for n in cases):
         raise InvalidInput(f"cases {cases}: each must be one of 1-13")
     if not (isinstance(jobs, int) and 1 <= jobs <= MAX_JOBS):
         raise InvalidInput(f"jobs = {jobs!r}: must be an integer in [1, {MAX_JOBS}]")
+    if scheduler is not None and jobs != 1:
+        raise InvalidInput("jobs and scheduler exclude each other: an existing cluster has "
+                           "its own workers")
     cache = cache or StageCache()
     say = say or (lambda msg: None)
     t0 = time.perf_counter()
     args = (None if out is None else str(out), grid, str(cache.root), cache.force, timeout)
     results = {}
-    with worker_pool(jobs) as pool:
-        for k, r in enumerate(pool.imap_unordered(_case_job, [(n, *args) for n in cases])):
+    with dask_client(None if scheduler else jobs, scheduler) as client:
+        from distributed import as_completed
+
+        number = {client.submit(_case_job, (n, *args), pure=False): n for n in cases}
+        for k, fut in enumerate(as_completed(number)):
+            try:
+                r = fut.result()
+            except Exception as e:  # noqa: BLE001 — e.g. KilledWorker: the others go on
+                r = {"case": number[fut], "error": f"{type(e).__name__}: {e}"}
             results[r["case"]] = r
             say(f"case {r['case']}: " + (r["error"] if "error" in r else "done (" + ", ".join(
                 f"{st} {stage_note(v)}" for st, v in r["stages"].items()) + ")"))

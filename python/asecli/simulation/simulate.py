@@ -31,6 +31,7 @@ from ..defaults import (FREEPLAYS_DEG, SAMPLE_RATE_HZ, SIM_DIVERGED_PITCH_DEG,
                         SIM_MAX_RECORD_BYTES)
 
 __all__ = ["SimulationResult", "LcoReport", "SignalLco", "simulate_model", "simulate_case",
+           "simulate_loop",
            "lco_sweep", "LcoSweep", "LcoSweepPoint", "df_tolerance_deg", "harmonics",
            "scipy_reference", "engine_controller", "HISTORY_COLUMNS"]
 
@@ -508,18 +509,7 @@ def _controller_obj(controller):
     return controller if isinstance(controller, Controller) else load_controller(controller)
 
 
-def simulate_case(case, controller, q: Optional[float] = None, *, freeplay_deg: float = 0.0,
-                  t_end: float = 10.0, command: str = "step", command_deg: float = 1.0,
-                  command_start: float = 0.0, command_ms: float = 10.0,
-                  command_hz: float = 1.0, pulse_moment: float = 0.0, pulse_ms: float = 10.0,
-                  pulse_start: float = 0.0, pulse_force: float = 0.0,
-                  quantise: bool = True, noise_lsb: float = 1.0, seed: int = 1,
-                  saturate: bool = True, discrete: bool = True,
-                  max_command_deg: float = math.inf, max_rate_deg_s: float = math.inf,
-                  integrator: str = "cvode", output_rate: float = SAMPLE_RATE_HZ,
-                  restitution: float = 1.0, rtol: float = 1e-8, atol: float = 1e-10,
-                  max_steps: int = 100000, max_step: float = 0.0, sensitivity="auto",
-                  bandwidth: bool = True, lco_fraction: float = 0.25) -> SimulationResult:
+def simulate_case(case, controller, q: Optional[float] = None, **options) -> SimulationResult:
     """Closed loop of ``case`` (a Case, a case file or a bundled case number) with
     ``controller`` (a Controller or a controller file) at ``q`` [Pa] at the design
     airspeed (default: the design q): the discrete (Tustin, the file's sample rate)
@@ -530,13 +520,34 @@ def simulate_case(case, controller, q: Optional[float] = None, *, freeplay_deg: 
     ``command_ms``, sine frequency ``command_hz``), a limiter on command amplitude/rate,
     and optionally a moment pulse on the fin. Step metrics (docs/simulation.md) for a step
     command, with ω_n the closed loop's −3 dB bandwidth at q (continuous controller;
-    ``bandwidth`` False skips it)."""
+    ``bandwidth`` False skips it). ``options``: the keywords of :func:`simulate_loop`."""
     from ..io.cases import as_case
 
     c = as_case(case)
+    return simulate_loop(c.model, controller, c.design.speed, c.design.q if q is None else q,
+                         label=c.number if c.number is not None else str(c.path), **options)
+
+
+def simulate_loop(model, controller, speed: float, q: float, *, label=None,
+                  freeplay_deg: float = 0.0, t_end: float = 10.0, command: str = "step",
+                  command_deg: float = 1.0, command_start: float = 0.0,
+                  command_ms: float = 10.0, command_hz: float = 1.0,
+                  pulse_moment: float = 0.0, pulse_ms: float = 10.0,
+                  pulse_start: float = 0.0, pulse_force: float = 0.0,
+                  quantise: bool = True, noise_lsb: float = 1.0, seed: int = 1,
+                  saturate: bool = True, discrete: bool = True,
+                  max_command_deg: float = math.inf, max_rate_deg_s: float = math.inf,
+                  integrator: str = "cvode", output_rate: float = SAMPLE_RATE_HZ,
+                  restitution: float = 1.0, rtol: float = 1e-8, atol: float = 1e-10,
+                  max_steps: int = 100000, max_step: float = 0.0, sensitivity="auto",
+                  bandwidth: bool = True, lco_fraction: float = 0.25) -> SimulationResult:
+    """The closed loop of :func:`simulate_case` on the plant ``model`` (a Model or a
+    model file with an [actuator] table) at airspeed ``speed`` [m/s] and dynamic
+    pressure ``q`` [Pa], e.g. a case's plant with dispersed parameters; ``label`` names
+    the case in the settings."""
+    model = _model(model)
     K = _controller_obj(controller)
-    U = c.design.speed
-    qq = c.design.q if q is None else q
+    U, qq = speed, q
     Ke = engine_controller(K, discrete=discrete)
     if command not in ("step", "pulse", "sine", "none"):
         raise InvalidInput(f"command {command!r}: must be step, pulse, sine or none")
@@ -579,10 +590,9 @@ def simulate_case(case, controller, q: Optional[float] = None, *, freeplay_deg: 
     if command == "step" and bandwidth:
         from ..closedloop.analysis import command_response
 
-        omega = command_response(c.model, K, U, qq).bandwidth_hz
+        omega = command_response(model, K, U, qq).bandwidth_hz
         omega = math.nan if omega is None else omega
-    settings = {"case": c.number if c.number is not None else str(c.path),
-                "controller": K.name, "controller_states": K.order,
+    settings = {"case": label, "controller": K.name, "controller_states": K.order,
                 "discrete": bool(discrete),
                 "sample_rate_hz": K.sample_rate_hz if discrete else None,
                 "command": command, "command_deg": float(command_deg),
@@ -591,7 +601,7 @@ def simulate_case(case, controller, q: Optional[float] = None, *, freeplay_deg: 
                 "pulse_moment_Nm": float(pulse_moment), "pulse_ms": float(pulse_ms),
                 "restitution": float(restitution), "rtol": float(rtol), "atol": float(atol)}
     step = (amp, float(command_start)) if command == "step" else None
-    return _run(c.model.engine, build, c.model.name, "closed_loop", freeplay_deg, settings,
+    return _run(model.engine, build, model.name, "closed_loop", freeplay_deg, settings,
                 fraction=_finite("lco fraction", lco_fraction, positive=True),
                 sensitivity=sensitivity, step=step, omega_n_hz=omega)
 
