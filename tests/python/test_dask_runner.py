@@ -105,6 +105,23 @@ def test_unreachable_scheduler_is_one_line_exit_2(tmp_path):
     assert "Traceback" not in r.stderr
 
 
+@pytest.mark.slow
+def test_a_stage_warning_is_reported_once_by_the_command(tmp_path):
+    # Case 10's Mazelsky-Drischler M 0.5 data carry a warning (Model.warnings): the
+    # analysis stage meets it in a worker, the command reports it; the worker prints
+    # nothing of its own (no raw "AsecliWarning:" line with a source path).
+    # As a user runs it: run_cli's PYTHONWARNINGS=ignore would hide a worker's print.
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONWARNINGS"}
+    r = subprocess.run(["asecli", "case", "10", "--quick", "--quiet", "--json", "--cache",
+                        str(tmp_path / "c")], capture_output=True, text=True, env=env,
+                       timeout=300)
+    assert r.returncode == 0, r.stderr
+    found = json.loads(r.stdout)["warnings"]
+    assert [w["code"] for w in found] == ["aero-model"], found
+    lines = [x for x in r.stderr.splitlines() if x.strip()]
+    assert lines == [f"asecli case: warning: {found[0]['message']}"], r.stderr
+
+
 def _group(pgid):
     """{pid: parent pid} of the live processes of process group ``pgid``."""
     out = {}
