@@ -1,14 +1,24 @@
 cmake_minimum_required(VERSION 3.20)
 project(ase VERSION 0.1.0 LANGUAGES CXX)
 
-option(ASE_BUILD_TESTS "Build the C++ unit tests (GoogleTest) and the consumer example test" ON)
+# Tests and examples are for developing ase itself: a project that includes it with
+# add_subdirectory() or FetchContent gets the libraries only (and needs no GoogleTest)
+# unless it asks. PROJECT_IS_TOP_LEVEL is set by project() from CMake 3.21 on.
+if(NOT DEFINED PROJECT_IS_TOP_LEVEL)
+  string(COMPARE EQUAL "${CMAKE_SOURCE_DIR}" "${PROJECT_SOURCE_DIR}" PROJECT_IS_TOP_LEVEL)
+endif()
+option(ASE_BUILD_TESTS "Build the C++ unit tests (GoogleTest) and the installed-package \
+consumer tests (default: ON only as the top-level project)" ${PROJECT_IS_TOP_LEVEL})
+option(ASE_BUILD_EXAMPLES "Build examples/sim_stepping and examples/c_api (run by ctest \
+with ASE_BUILD_TESTS; default: ON only as the top-level project)" ${PROJECT_IS_TOP_LEVEL})
 option(ASE_BUILD_PYTHON "Build the pybind11 module asecli._core" OFF)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
-if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+# Release unless told otherwise, as the top-level project only (never the parent's choice).
+if(PROJECT_IS_TOP_LEVEL AND NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
@@ -17,7 +27,12 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 
 add_subdirectory(cpp/ase)
 add_subdirectory(cpp/sim)
-add_subdirectory(examples/sim_stepping)
+add_subdirectory(cpp/capi)
+add_subdirectory(cpp/fmu)
+if(ASE_BUILD_EXAMPLES)
+  add_subdirectory(examples/sim_stepping)
+  add_subdirectory(examples/c_api)
+endif()
 
 if(ASE_BUILD_PYTHON)
   add_subdirectory(bindings)

@@ -3,6 +3,11 @@
 #include <pybind11/numpy.h>
 #include <pybind11/stl.h>
 
+#include <limits>
+#include <optional>
+
+#include "ase/sim/controller_file.hpp"
+#include "ase/errors.hpp"
 #include "ase/sim/freeplay_system.hpp"
 #include "ase/sim/metrics.hpp"
 #include "ase/sim/simulation.hpp"
@@ -87,6 +92,13 @@ void asepy::bind_sim(py::module_& m) {
         .def_readwrite("sample_time", &Controller::sample_time)
         .def_readwrite("inputs", &Controller::inputs)
         .def_readwrite("outputs", &Controller::outputs);
+    py::enum_<ControllerForm>(m, "ControllerForm")
+        .value("discrete", ControllerForm::Discrete)
+        .value("continuous", ControllerForm::Continuous);
+    m.def("load_controller", &load_controller, py::arg("path"),
+          py::arg("form") = ControllerForm::Discrete,
+          "A controller file read by the C++ reader (engine signal names).");
+    m.def("engine_signal_name", &engine_signal_name, py::arg("name"));
     py::class_<SensorOptions>(m, "SensorOptions")
         .def(py::init<>())
         .def_readwrite("quantise", &SensorOptions::quantise)
@@ -100,6 +112,34 @@ void asepy::bind_sim(py::module_& m) {
         .def_readwrite("atol", &CvodeOptions::atol)
         .def_readwrite("max_steps", &CvodeOptions::max_steps)
         .def_readwrite("max_step", &CvodeOptions::max_step);
+    py::class_<Recording> rec(m, "Recording");
+    py::enum_<Recording::Kind>(rec, "Kind")
+        .value("none", Recording::Kind::None)
+        .value("every_nth", Recording::Kind::EveryNth)
+        .value("ring", Recording::Kind::Ring)
+        .value("full", Recording::Kind::Full);
+    rec.def(py::init<>())
+        .def(py::init([](Recording::Kind kind, std::size_t n) { return Recording{kind, n}; }),
+             py::arg("kind"), py::arg("n") = 1)
+        .def_readwrite("kind", &Recording::kind)
+        .def_readwrite("n", &Recording::n, "every_nth: the stride; ring: the capacity");
+    py::class_<FlightSchedule>(m, "FlightSchedule")
+        .def(py::init<>())
+        .def_readwrite("t", &FlightSchedule::t, "[s], strictly increasing")
+        .def_readwrite("speed", &FlightSchedule::speed, "[m/s]")
+        .def_readwrite("density", &FlightSchedule::density, "[kg/m^3]")
+        .def_readwrite("mach", &FlightSchedule::mach, "empty or one per t (NaN = n/a)")
+        .def_readwrite("update_interval", &FlightSchedule::update_interval, "[s]");
+    py::class_<TravelStop>(m, "TravelStop")
+        .def(py::init<>())
+        .def_readwrite("limit", &TravelStop::limit, "[rad] > 0; inf = no stop")
+        .def_readwrite("stiffness", &TravelStop::stiffness, "[N m/rad] >= 0; 0 = 100 k_alpha")
+        .def_readwrite("restitution", &TravelStop::restitution, "in (0, 1]")
+        .def_property_readonly("enabled", &TravelStop::enabled);
+    py::class_<Stops>(m, "Stops")
+        .def(py::init<>())
+        .def_readwrite("fin", &Stops::fin, "on the fin pitch alpha")
+        .def_readwrite("shaft", &Stops::shaft, "on the output shaft angle theta");
     py::class_<SimOptions>(m, "SimOptions")
         .def(py::init<>())
         .def_readwrite("loop", &SimOptions::loop)
@@ -118,6 +158,9 @@ void asepy::bind_sim(py::module_& m) {
         .def_readwrite("saturate", &SimOptions::saturate)
         .def_readwrite("cvode", &SimOptions::cvode)
         .def_readwrite("x0", &SimOptions::x0)
+        .def_readwrite("recording", &SimOptions::recording)
+        .def_readwrite("schedule", &SimOptions::schedule)
+        .def_readwrite("stops", &SimOptions::stops)
         .def("validate", &SimOptions::validate);
 
     py::class_<ContactEvent>(m, "ContactEvent")
@@ -153,9 +196,50 @@ void asepy::bind_sim(py::module_& m) {
         .def(py::init<const ase::AeroelasticModel&, const SimOptions&>(), py::arg("model"),
              py::arg("options"))
         .def("input_names", &Simulator::input_names)
+        .def("output_names", &Simulator::output_names)
+        .def("input_index", &Simulator::input_index, py::arg("name"))
+        .def("output_index", &Simulator::output_index, py::arg("name"))
         .def("set_inputs", &Simulator::set_inputs, py::arg("values"))
+        .def("set_input", &Simulator::set_input, py::arg("index"), py::arg("value"))
+        .def("output", &Simulator::output, py::arg("index"))
+        // Into a caller's float64 array (no allocation), or a new one of all outputs.
+        // Into a caller's contiguous, writeable float64 array (no allocation; the first
+        // out.size outputs), or a new array of all outputs. Never a silent converted copy.
+        .def("read_outputs",
+             [](const Simulator& s, std::optional<py::array> out) -> py::array {
+                 if (!out) {
+                     py::array_t<double> a(static_cast<py::ssize_t>(s.output_names().size()));
+                     s.read_outputs(a.mutable_data(), static_cast<std::size_t>(a.size()));
+                     return std::move(a);
+                 }
+                 if (!out->dtype().is(py::dtype::of<double>()) ||
+                     !(out->flags() & py::array::c_style) || !out->writeable())
+                     throw ase::InvalidInput(
+                         "read_outputs out: must be a contiguous, writeable float64 array");
+                 s.read_outputs(static_cast<double*>(out->mutable_data()),
+                                static_cast<std::size_t>(out->size()));
+                 return *out;
+             },
+             py::arg("out") = py::none())
+        .def("prepare", &Simulator::prepare)
         .def("advance_to", &Simulator::advance_to, py::arg("t"), release())
         .def_property_readonly("time", &Simulator::time)
+        .def("set_time", &Simulator::set_time, py::arg("t"))
+        .def("set_flight", &Simulator::set_flight, py::arg("speed"), py::arg("density"),
+             py::arg("mach") = std::numeric_limits<double>::quiet_NaN())
+        .def_property_readonly("speed", &Simulator::speed)
+        .def_property_readonly("density", &Simulator::density)
+        .def("save_state",
+             [](const Simulator& s) {
+                 const auto b = s.save_state();
+                 return py::bytes(reinterpret_cast<const char*>(b.data()), b.size());
+             })
+        .def("restore_state",
+             [](Simulator& s, const py::bytes& blob) {
+                 const std::string b = blob;
+                 s.restore_state(std::vector<std::uint8_t>(b.begin(), b.end()));
+             },
+             py::arg("blob"))
         .def("outputs", &Simulator::outputs)
         .def("state", &Simulator::state)
         .def("state_names", &Simulator::state_names)

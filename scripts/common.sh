@@ -3,8 +3,8 @@
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 VENV="$ROOT/.venv"
-APT_PACKAGES=(libeigen3-dev libsundials-dev libtomlplusplus-dev libgtest-dev cmake ninja-build g++
-              ccache chromium)
+APT_PACKAGES=(libeigen3-dev libsundials-dev libtomlplusplus-dev nlohmann-json3-dev libgtest-dev cmake
+              ninja-build g++ ccache chromium)
 # Both builds (the C++-only test tree and the Python package) compile the same engine
 # sources with the same flags: ccache compiles them once. The compiler is named the same
 # in both (scikit-build-core takes Python's g++, CMake alone would pick c++), since ccache

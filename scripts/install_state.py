@@ -26,9 +26,10 @@ except ImportError:  # Python 3.10
     from pip._vendor import tomli as tomllib
 from pip._vendor.packaging.requirements import Requirement
 
-# What the installed package is built from (CMakeLists.txt adds examples/sim_stepping).
-SOURCES = ("cpp", "bindings", "python", "data", "cmake", "examples", "CMakeLists.txt",
-           "pyproject.toml")
+# What the installed package is built from (CMakeLists.txt adds examples/sim_stepping;
+# cpp/fmu compiles the FMI headers of third_party).
+SOURCES = ("cpp", "bindings", "python", "data", "cmake", "examples", "third_party",
+           "CMakeLists.txt", "pyproject.toml")
 
 
 def requirements(root: Path) -> list[str]:

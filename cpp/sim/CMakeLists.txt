@@ -21,6 +21,7 @@ foreach(component cvode nvecserial)
 endforeach()
 
 add_library(ase_sim STATIC
+  src/controller_file.cpp
   src/cvode_integrator.cpp
   src/exact_integrator.cpp
   src/freeplay_system.cpp
@@ -35,6 +36,11 @@ target_include_directories(ase_sim PUBLIC
 # SUNDIALS stays out of the public headers; a static library still carries it as a
 # link dependency, so the installed config finds SUNDIALS again.
 target_link_libraries(ase_sim PUBLIC ase::core PRIVATE ${ASE_SUNDIALS_LIBS})
+# nlohmann-json (the controller-file reader) is header-only and private to
+# controller_file.cpp: BUILD_INTERFACE keeps it out of the exported link interface, so
+# consumers of the installed package need neither the headers nor a find_dependency.
+find_package(nlohmann_json 3.10 REQUIRED CONFIG)
+target_link_libraries(ase_sim PRIVATE $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>)
 target_compile_features(ase_sim PUBLIC cxx_std_17)
 target_compile_options(ase_sim PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic>)
 

@@ -20,6 +20,10 @@ QSTUDY_Q_RANGE = (-20000.0, 30000.0)
 MU_GRID_POINTS = 120
 # Wall-time limit of one synthesis worker [s]: a single design, and in the case runner.
 SYNTHESIS_TIMEOUT_S = 300.0
+# Wall-time limit of one other SLICOT call (AB09AD reduction, AB13DD H∞ norm, AB13MD μ
+# bound, SB10YD D-scale fit) [s], in its worker process (asecli.lti.bounded): each takes
+# milliseconds to a second on this tool's systems, so one that runs this long is stuck.
+SLICOT_TIMEOUT_S = 120.0
 RUNNER_TIMEOUT_S = 600.0
 # Time simulation: run length [s], moment pulse length [ms], CVODE tolerances and the
 # CVODE step limit per output interval.
@@ -39,6 +43,9 @@ MAX_JOBS = 64
 # the recorded signals × 8 B, held twice (the engine's record and its Python copy). A
 # longer run is refused before it starts instead of exhausting memory minutes in.
 SIM_MAX_RECORD_BYTES = 2 * 1024**3
+# Largest estimated memory of a campaign's results table (rows = samples × flight points;
+# asecli.campaign.run.table_bytes) [bytes]: a larger campaign is refused before it starts.
+CAMPAIGN_MAX_TABLE_BYTES = 4 * 1024**3
 # A simulation has diverged when its fin pitch travel |α| exceeds this [deg] (far past
 # any fin's mechanical stops and the small-angle aerodynamics) or its oscillation grows;
 # its step metrics (overshoot, settling) are then reported as null, not as huge numbers.

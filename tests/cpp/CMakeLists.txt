@@ -1,4 +1,9 @@
-find_package(GTest REQUIRED)
+find_package(GTest QUIET)
+if(NOT GTest_FOUND)
+  message(FATAL_ERROR "ASE_BUILD_TESTS is ON but GoogleTest was not found. Install it "
+    "(Debian: apt-get install libgtest-dev), or name its prefix in CMAKE_PREFIX_PATH or "
+    "GTest_ROOT, or configure with -DASE_BUILD_TESTS=OFF to build the libraries only.")
+endif()
 include(GoogleTest)
 
 # The engine compiles in no data path: build-tree tests get the source tree's tables
@@ -39,6 +44,15 @@ add_test(NAME consumer_example
     -DGENERATOR=${CMAKE_GENERATOR}
     -P ${PROJECT_SOURCE_DIR}/cmake/consumer_test.cmake)
 
+# A project including ase with add_subdirectory() gets no tests and needs no GoogleTest;
+# tests asked for without GoogleTest: a configure error that says what to do.
+add_test(NAME build_hygiene
+  COMMAND ${CMAKE_COMMAND}
+    -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+    -DBINARY_DIR=${PROJECT_BINARY_DIR}
+    -DGENERATOR=${CMAKE_GENERATOR}
+    -P ${PROJECT_SOURCE_DIR}/cmake/subproject_test.cmake)
+
 # No absolute source or build path in the installed static libraries (the Python
 # module is checked by tests/python/test_packaging.py).
 add_test(NAME installed_libraries_relocatable
@@ -51,12 +65,37 @@ add_test(NAME installed_libraries_relocatable
 add_executable(sim_tests
   test_sim.cpp
   test_sim_closed_loop.cpp
+  test_sim_stops.cpp
+  test_controller_file.cpp
 )
 target_link_libraries(sim_tests PRIVATE ase::sim GTest::gtest_main)
 target_compile_definitions(sim_tests PRIVATE ASE_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
 gtest_discover_tests(sim_tests DISCOVERY_TIMEOUT 60
   PROPERTIES ENVIRONMENT "${ASE_TEST_ENVIRONMENT}")
-# examples/sim_stepping: both integrators through the stepping API, 10 s of Model 1 AE.
-add_test(NAME sim_stepping_example
-  COMMAND ase_sim_stepping ${PROJECT_SOURCE_DIR}/data/models/model1.toml 10)
-set_tests_properties(sim_stepping_example PROPERTIES ENVIRONMENT "${ASE_TEST_ENVIRONMENT}")
+# Harness-grade stepping (allocation-free ticks, state blobs, set_flight): its own binary,
+# because it replaces the global operator new/delete to count allocations.
+add_executable(sim_realtime_tests test_sim_realtime.cpp)
+target_link_libraries(sim_realtime_tests PRIVATE ase::sim GTest::gtest_main)
+target_compile_definitions(sim_realtime_tests PRIVATE ASE_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+gtest_discover_tests(sim_realtime_tests DISCOVERY_TIMEOUT 60
+  PROPERTIES ENVIRONMENT "${ASE_TEST_ENVIRONMENT}")
+# examples/sim_stepping: a harness tick loop with its own PD controller in Loop::Plant,
+# checked against the library's closed loop with the same PD (10 s of Model 1).
+if(TARGET ase_sim_stepping)
+  add_test(NAME sim_stepping_example
+    COMMAND ase_sim_stepping ${PROJECT_SOURCE_DIR}/data/models/model1.toml 10)
+  set_tests_properties(sim_stepping_example PROPERTIES ENVIRONMENT "${ASE_TEST_ENVIRONMENT}")
+endif()
+
+# C API (ase::c, include/ase/ase.h) and its C example (built with the C compiler).
+add_executable(capi_tests test_capi.cpp)
+target_link_libraries(capi_tests PRIVATE ase::c ase::sim GTest::gtest_main)
+target_compile_definitions(capi_tests PRIVATE ASE_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
+  ASE_VERSION="${PROJECT_VERSION}")
+gtest_discover_tests(capi_tests DISCOVERY_TIMEOUT 60
+  PROPERTIES ENVIRONMENT "${ASE_TEST_ENVIRONMENT}")
+if(TARGET ase_c_example)
+  add_test(NAME c_api_example
+    COMMAND ase_c_example ${PROJECT_SOURCE_DIR}/data/models/model1.toml 10)
+  set_tests_properties(c_api_example PROPERTIES ENVIRONMENT "${ASE_TEST_ENVIRONMENT}")
+endif()

@@ -111,6 +111,29 @@ TEST(ModelParsing, MalformedTomlThrows) {
     expect_parse_error(with("[structure]", "[structure"), "malformed TOML");
 }
 
+// Found by scripts/fuzz (tests/fuzz/crashes/model/table-header-non-key-character.toml): toml++ 3.3
+// failed an assertion (abort) on a table header starting with a non-key character; the
+// assertion shows in builds without NDEBUG (scripts/sanitize).
+TEST(ModelParsing, TableHeaderStartingWithANonKeyCharacterIsMalformed) {
+    expect_parse_error(std::string("[\b\0mmodel00b1\"]]\nregime = \"incoamm", 34),
+                       "bad.toml:1: malformed TOML");
+    expect_parse_error("[)odel]\ne = \"incoamm", "bad.toml:1: malformed TOML");
+}
+
+// Found by scripts/fuzz (tests/fuzz/crashes/model/non-ascii-outside-a-string.toml):
+// toml++ 3.3 reached __builtin_unreachable on a non-ASCII character where it expected
+// whitespace (most of U+00A1..U+0499); strings and comments may hold any of them.
+TEST(ModelParsing, NonAsciiOutsideStringsIsMalformedInsideStringsAndCommentsAccepted) {
+    expect_parse_error(with("span = 0.6", "span = 0.6 \xcf\x97"),
+                       "malformed TOML: a non-ASCII character outside a string or comment");
+    expect_parse_error("\t[\xcf\x97]\n", "bad.toml:1: malformed TOML: a non-ASCII");
+    const ase::ModelData m = ase::parse_model(
+        "\xEF\xBB\xBF" + with("name = \"t\"", "name = \"\xce\xb1\xc2\xb0 \\\" \xcf\x97\" # \xc2\xb0 \"\n"
+                                              "# ''' \xcf\x97"),
+        "ok.toml");
+    EXPECT_EQ(m.name, "\xce\xb1\xc2\xb0 \" \xcf\x97");
+}
+
 TEST(ModelParsing, MissingTableIsNamed) {
     expect_parse_error(with("[model]\nname = \"t\"\nregime = \"incompressible\"\n", ""),
                        "missing table [model]");

@@ -297,6 +297,7 @@ def test_failure_of_the_run_is_retried_by_the_next_run(runs, tmp_path):
 
     from asecli.campaign import load_campaign, run_campaign
     from asecli.campaign.run import failed_row, read_table
+    from asecli.runner.durable import seal
 
     path, out = runs
     folder = tmp_path / "copy"
@@ -306,7 +307,7 @@ def test_failure_of_the_run_is_retried_by_the_next_run(runs, tmp_path):
     row = failed_row(spec, 4, RuntimeError("worker lost"))
     assert row["status"] == "failed" and row["message"] == "RuntimeError: worker lost"
     assert row["structure.k_alpha"] == good["row"]["structure.k_alpha"]
-    (folder / "samples" / "000004.json").write_text(json.dumps(
+    (folder / "samples" / "000004.json").write_text(seal(
         {"campaign": spec.digest(), "retry": True, "row": row}))
     s = run_campaign(spec, folder, workers=1)
     assert s["computed"] == 1 and s["failed"] == 0

@@ -371,10 +371,12 @@ def _children():
 
 @pytest.mark.skipif(not os.path.exists("/proc/self/task"), reason="needs Linux /proc")
 def test_worker_is_killed_on_timeout():
-    before = _children()
-    with pytest.raises(NumericalError, match="timed out after 0.05 s"):
-        syn.hinf_synthesis(msd(), 1, 1, timeout=0.05)
-    assert _children() == before
+    before = set(_children())
+    # 1 µs: shorter than any round trip to the (persistent, possibly warm) worker process,
+    # so the limit is passed whatever the machine's speed
+    with pytest.raises(NumericalError, match="timed out after 1e-06 s"):
+        syn.hinf_synthesis(msd(), 1, 1, timeout=1e-6)
+    assert not set(_children()) - before   # (the killed one may be a worker from before)
 
 
 def test_worker_ends_on_a_plant_without_stabilising_controller():

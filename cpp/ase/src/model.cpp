@@ -8,6 +8,11 @@
 
 #define TOML_HEADER_ONLY 1
 #define TOML_EXCEPTIONS 1
+// toml++ 3.3 asserts what its parser goes on to check: parse_key asserts that a table
+// header starts with a key character, so "[)odel]" or a control character there aborted
+// every build without NDEBUG (found by scripts/fuzz) where a release build reports the
+// parse error. Its assertions check input, not invariants: compiled out in every build.
+#define TOML_ASSERT(expr) static_cast<void>(0)
 #include <toml++/toml.h>
 
 #include "ase/atmosphere.hpp"
@@ -73,6 +78,14 @@ void ModelData::validate() const {
     const double det = s.plunge_mass * s.I_alpha - Sa * Sa;
     require(det > 0, "structure.x_cg", s.x_cg,
             "such that the mass matrix is positive definite (plunge_mass I_alpha > (mass x_cg)^2)");
+    // Nearly singular: the coupled mass matrix's smallest eigenvalue is lost to rounding
+    // and every result with it (Model 1 with 1 - (mass x_cg)^2/(plunge_mass I_alpha) =
+    // 2e-15 gives a spurious lower flutter q of 0 by the p-method, an ill-posed LFT by
+    // the μ-method); at 2e-12 both methods still agree to 1e-11.
+    constexpr double kMassDetRtol = 1e-12;
+    require(det > kMassDetRtol * s.plunge_mass * s.I_alpha, "structure.x_cg", s.x_cg,
+            "such that the mass matrix is not nearly singular (1 - (mass x_cg)^2/(plunge_mass "
+            "I_alpha) > 1e-12)");
     if (has_actuator) {
         const Actuator& a = actuator;
         positive("actuator.k_T", a.k_T);
@@ -202,9 +215,70 @@ private:
     std::set<std::string> read_;
 };
 
+// toml++ 3.3 reaches __builtin_unreachable (undefined behaviour, found by scripts/fuzz)
+// when it asks whether a non-ASCII character outside a string is whitespace: for most code
+// points in U+00A1..U+0499 and U+FB26..U+FEFE its generated table has no case. TOML allows
+// non-ASCII text only in strings and comments, so such a character elsewhere is refused
+// first. The scan follows strings and comments only as far as it needs to: where it is
+// unsure it lets the text through, for toml++ to judge.
+void refuse_non_ascii_outside_strings(const std::string& text, const std::string& source) {
+    enum class In { code, comment, basic, literal, multiline_basic, multiline_literal };
+    In in = In::code;
+    std::size_t line = 1;
+    const auto at = [&](std::size_t i, const char* s) { return text.compare(i, 3, s) == 0; };
+    const bool bom = text.compare(0, 3, "\xEF\xBB\xBF") == 0;  // a UTF-8 byte order mark
+    for (std::size_t i = bom ? 3 : 0; i < text.size(); ++i) {
+        const char c = text[i];
+        if (c == '\n') ++line;
+        switch (in) {
+            case In::code:
+                if (static_cast<unsigned char>(c) >= 0x80)
+                    throw InvalidInput(source + ":" + std::to_string(line) +
+                                       ": malformed TOML: a non-ASCII character outside a "
+                                       "string or comment");
+                if (c == '#') {
+                    in = In::comment;
+                } else if (at(i, "\"\"\"")) {
+                    in = In::multiline_basic;
+                    i += 2;
+                } else if (at(i, "'''")) {
+                    in = In::multiline_literal;
+                    i += 2;
+                } else if (c == '"') {
+                    in = In::basic;
+                } else if (c == '\'') {
+                    in = In::literal;
+                }
+                break;
+            case In::comment:
+                if (c == '\n') in = In::code;
+                break;
+            case In::basic:
+            case In::multiline_basic:
+                if (c == '\\' && i + 1 < text.size()) {  // an escape: skip what it escapes
+                    if (text[++i] == '\n') ++line;
+                } else if (in == In::basic ? (c == '"' || c == '\n') : at(i, "\"\"\"")) {
+                    if (in == In::multiline_basic) i += 2;
+                    in = In::code;
+                }
+                break;
+            case In::literal:
+                if (c == '\'' || c == '\n') in = In::code;
+                break;
+            case In::multiline_literal:
+                if (at(i, "'''")) {
+                    i += 2;
+                    in = In::code;
+                }
+                break;
+        }
+    }
+}
+
 }  // namespace
 
 ModelData parse_model(const std::string& text, const std::string& source) {
+    refuse_non_ascii_outside_strings(text, source);
     toml::table root;
     try {
         root = toml::parse(text, source);

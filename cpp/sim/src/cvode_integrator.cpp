@@ -8,9 +8,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <exception>
 #include <limits>
 #include <map>
+#include <memory>
 #include <sstream>
 #include <string>
 #include <type_traits>
@@ -443,8 +445,11 @@ private:
         Eigen::Map<const Eigen::VectorXd> Y(N_VGetArrayPointer(y_.get()), n_);
         std::ostringstream msg;
         msg.precision(10);
+        // SUNDIALS returns the flag's name in a malloc'd buffer the caller frees
+        const std::unique_ptr<char, decltype(&std::free)> name(CVodeGetReturnFlagName(flag),
+                                                               &std::free);
         msg << "CVODE failed in " << call << " at t = " << t << " s: "
-            << CVodeGetReturnFlagName(flag) << " (flag " << flag << "), |x| = " << Y.norm();
+            << (name ? name.get() : "?") << " (flag " << flag << "), |x| = " << Y.norm();
         if (!data_.last_message.empty()) msg << "; " << data_.last_message;
         throw NumericalError(msg.str());
     }

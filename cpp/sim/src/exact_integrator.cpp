@@ -4,6 +4,8 @@
 // and re-crossed within one step (a contact shorter than the step).
 #include <unsupported/Eigen/MatrixFunctions>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <map>
 #include <string>
@@ -39,6 +41,12 @@ namespace {
 // matrix exponential of the augmented system.
 constexpr double kTaylorNorm = 4.0;
 
+// Prepared stepping (Simulator::prepare): propagators over j/kBases of the output
+// interval, j = 1..kBases. A step of another length h (a rig's uneven tick) is the
+// nearest of them followed by the Taylor flow over the remainder r = h - h_j,
+// |r| <= h_out/(2 kBases): a few matrix-vector products instead of an exponential.
+constexpr int kBases = 8;
+
 class ExactIntegrator final : public SegmentIntegrator {
 public:
     explicit ExactIntegrator(const FreeplaySystem& sys) : sys_(sys) {}
@@ -55,6 +63,34 @@ public:
         if (t < t1) step_to(t, t1, z, mode, u, events, stats);
     }
 
+    void prepare(double h_out) override {
+        const Eigen::Index n = sys_.n_states();
+        for (auto* v : {&z1_, &z_event_, &z_lo_, &z_hi_, &z_t_, &z_peak_, &b_, &term_, &next_,
+                        &z_mid_, &chunk_})
+            v->resize(n);
+        for (const int id : sys_.reachable_modes()) {
+            ModeData& d = mode_data(id);
+            // Only the bases from now on: the propagator used for a length is then a
+            // function of the length alone, not of the lengths met before (a restored
+            // state replays bit for bit).
+            d.cache.clear();
+            for (int j = 1; j <= kBases; ++j) {
+                // j = kBases: exactly h_out, the key the even ticks look up.
+                const double h = j == kBases ? h_out : h_out * j / kBases;
+                const long long key = std::llround(h * 1e13);
+                auto it = d.cache.find(key);
+                if (it == d.cache.end()) it = d.cache.emplace(key, propagator(d.sys, h)).first;
+                d.bases[static_cast<std::size_t>(j - 1)] = {h, &it->second};
+            }
+            // The sub-step of a stiff stop contact (step_to) too.
+            if (std::isfinite(d.max_step)) {
+                const long long key = std::llround(d.max_step * 1e13);
+                if (!d.cache.count(key)) d.cache.emplace(key, propagator(d.sys, d.max_step));
+            }
+        }
+        prepared_ = true;
+    }
+
 private:
     struct ModeData {
         ModeSystem sys;
@@ -62,13 +98,17 @@ private:
         std::vector<Eigen::RowVectorXd> guard_rates;   // c A of each guard: d(c z)/dt = c ż
         std::vector<Eigen::RowVectorXd> guard_accels;  // c A²: d²(c z)/dt² = c A ż
         double norm = 0;                               // ‖A‖₁
+        double max_step = INFINITY;                    // FreeplaySystem::event_step_limit
         std::map<long long, Propagator> cache;         // by step length (1e-13 s resolution)
+        // Prepared: (length, propagator in cache) for j/kBases of the output interval.
+        std::array<std::pair<double, const Propagator*>, kBases> bases{};
     };
 
     ModeData& mode_data(int id) {
         auto it = modes_.find(id);
         if (it == modes_.end()) {
-            ModeData d{sys_.mode(id), sys_.guards(id), {}, {}, 0, {}};
+            ModeData d{sys_.mode(id), sys_.guards(id), {}, {}, 0, sys_.event_step_limit(id),
+                       {}, {}};
             for (const Guard& g : d.guards) {
                 d.guard_rates.emplace_back(g.c * d.sys.A);
                 d.guard_accels.emplace_back(d.guard_rates.back() * d.sys.A);
@@ -103,6 +143,16 @@ private:
     void flow(const ModeData& d, const Eigen::VectorXd& z, const Eigen::VectorXd& u, double s,
               Eigen::VectorXd& out, SimStats& stats) {
         const double ns = d.norm * std::abs(s);
+        if (prepared_ && !(ns <= kTaylorNorm) && std::isfinite(ns)) {
+            // Prepared: no exponential in a tick; m Taylor flows of ‖A‖₁ |s|/m <= 4 each.
+            const int m = static_cast<int>(std::ceil(ns / kTaylorNorm));
+            chunk_ = z;
+            for (int i = 0; i < m; ++i) {
+                taylor(d, chunk_, s / m, out);
+                if (i + 1 < m) chunk_ = out;
+            }
+            return;
+        }
         if (!(ns <= kTaylorNorm)) {
             const Propagator p = propagator(d.sys, s);
             ++stats.matrix_exponentials;
@@ -111,6 +161,14 @@ private:
             out += p.Gf;
             return;
         }
+        taylor(d, z, s, out);
+    }
+
+    // The Taylor series of flow (‖A‖₁ |s| <= kTaylorNorm); z and out must not overlap.
+    // Stopping rule: once k > 2‖A‖₁|s| the terms from k on sum to at most twice the bound
+    // on term k, so the truncation error is <= 2 · 2⁻⁵⁴ ‖out‖₁ = 2⁻⁵³ ‖out‖₁.
+    void taylor(const ModeData& d, const Eigen::VectorXd& z, double s, Eigen::VectorXd& out) {
+        const double ns = d.norm * std::abs(s);
         small_product(d.sys.A, z.data(), term_.data());
         term_ += b_;
         term_ *= s;
@@ -140,8 +198,32 @@ private:
         while (t < t_end) {
             ModeData& d = mode_data(mode);
             forcing(d, u);
-            const double h = t_end - t;
-            if (regular) {
+            // On a stiff stop the guards oscillate faster than a tick: sub-steps of the
+            // mode's limit (one cached propagator) so that none turns twice in a step.
+            const bool sub = t_end - t > d.max_step;
+            const double h = sub ? d.max_step : t_end - t;
+            const double t_next = sub ? t + h : t_end;
+            if (sub) {
+                const Propagator& P = cached(d, h, stats);
+                z1_ = P.Gf;
+                add_product(P.Phi, z.data(), z1_.data());
+                add_product(P.Gu, u.data(), z1_.data());
+            } else if (regular && d.bases[kBases - 1].second &&
+                       !d.cache.count(std::llround(h * 1e13))) {
+                // Uneven tick: the nearest prepared length, then the remainder's series.
+                // (j = 0: a sliver shorter than half a base, the series from z directly.)
+                const double unit = d.bases[kBases - 1].first / kBases;
+                const long j = std::min(std::lround(h / unit), static_cast<long>(kBases));
+                if (j == 0) {
+                    flow(d, z, u, h, z1_, stats);
+                } else {
+                    const auto& [hj, P] = d.bases[static_cast<std::size_t>(j - 1)];
+                    z_mid_ = P->Gf;
+                    add_product(P->Phi, z.data(), z_mid_.data());
+                    add_product(P->Gu, u.data(), z_mid_.data());
+                    flow(d, z_mid_, u, h - hj, z1_, stats);
+                }
+            } else if (regular) {
                 const Propagator& P = cached(d, h, stats);
                 z1_ = P.Gf;
                 add_product(P.Phi, z.data(), z1_.data());
@@ -188,14 +270,16 @@ private:
             }
             if (target == mode) {
                 z.swap(z1_);
-                return;
+                if (!sub) return;
+                t = t_next;
+                continue;
             }
             at_instant = tau_min <= 1e-14 * std::max(1.0, std::abs(t)) ? at_instant + 1 : 0;
             if (at_instant > kMaxEventsAtInstant)
                 throw NumericalError("freeplay contact chattering at t = " + std::to_string(t) +
                                      " s (" + std::to_string(at_instant) +
                                      " mode changes at one instant)");
-            t = (tau_min >= h) ? t_end : t + tau_min;
+            t = (tau_min >= h) ? t_next : t + tau_min;
             z = z_event_;
             events.push_back({t, mode, target});
             ++stats.events;
@@ -342,7 +426,9 @@ private:
     // Work vectors (no allocation per step): the step's end state, the event state, the
     // bracket and trial states of locate and crossed_before_peak, the crossed state found
     // by the latter, the mode's forcing, Taylor terms.
-    Eigen::VectorXd z1_, z_event_, z_lo_, z_hi_, z_t_, z_peak_, b_, term_, next_;
+    // Prepared stepping: the state after the base propagator, the Taylor chunks' state.
+    Eigen::VectorXd z1_, z_event_, z_lo_, z_hi_, z_t_, z_peak_, b_, term_, next_, z_mid_, chunk_;
+    bool prepared_ = false;
 };
 
 }  // namespace

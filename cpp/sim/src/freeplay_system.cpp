@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "ase/ase_plant.hpp"
 #include "ase/errors.hpp"
@@ -23,7 +24,67 @@ Index find_name(const std::vector<std::string>& names, const std::string& name) 
     return it - names.begin();
 }
 
+// Contact damper c = 2 ζ √(k J) of a contact of stiffness k on inertia J for the
+// coefficient of restitution ε, ζ = −ln ε / √(π² + ln² ε) (docs/simulation.md); 0 for ε = 1.
+double restitution_damping(double eps, double k, double j) {
+    if (eps >= 1.0) return 0.0;
+    const double le = std::log(eps);
+    const double zeta = -le / std::sqrt(M_PI * M_PI + le * le);
+    return 2.0 * zeta * std::sqrt(k * j);
+}
+
+// Contact state (0 free, 1 contact+, 2 contact−, 3/4 separated±) of a contact law with
+// value v, rate vd, half-width d, stiffness k, damper c. On a boundary the rate decides
+// (entering contact or not).
+int contact_state(double v, double vd, double d, double k, double c) {
+    if (v > d || (v == d && vd > 0)) return (c > 0 && k * (v - d) + c * vd < 0) ? 3 : 1;
+    if (v < -d || (v == -d && vd < 0)) return (c > 0 && k * (v + d) + c * vd > 0) ? 4 : 2;
+    return 0;
+}
+
+// Guards of contact state c of a law (value y z, rate yd z, half-width d, stiffness k,
+// damper cc): the mode `base + unit * state` is entered (base: the id without this digit).
+void contact_guards(int c, const RowVectorXd& y, const RowVectorXd& yd, double d, double k,
+                    double cc, int base, int unit, const RowVectorXd& zero_u,
+                    std::vector<Guard>& g) {
+    auto add = [&](const RowVectorXd& row, double off, int dir, int state) {
+        g.push_back(Guard{row, zero_u, off, dir, base + unit * state});
+    };
+    const RowVectorXd fp = k * y + cc * yd;  // damped contact force, + side
+    const bool damped = cc > 0;
+    switch (c) {
+        case 0:
+            add(y, -d, +1, 1);
+            add(y, d, -1, 2);
+            break;
+        case 1:
+            if (damped) add(fp, -k * d, -1, 3);
+            add(y, -d, -1, 0);
+            break;
+        case 2:
+            if (damped) add(fp, k * d, +1, 4);
+            add(y, d, +1, 0);
+            break;
+        case 3:
+            add(y, -d, -1, 0);
+            add(fp, -k * d, +1, 1);
+            break;
+        case 4:
+            add(y, d, +1, 0);
+            add(fp, k * d, -1, 2);
+            break;
+        default:
+            break;
+    }
+}
+
 }  // namespace
+
+double FreeplaySystem::StopLaw::force(const VectorXd& xp, int id) const {
+    const int a = on ? state(id) : 0;
+    if (a != 1 && a != 2) return 0.0;
+    return k * (y.dot(xp) + (a == 1 ? -limit : limit)) + c * yd.dot(xp);
+}
 
 FreeplaySystem::FreeplaySystem(const AeroelasticModel& model, const SimOptions& options)
     : opt_(options) {
@@ -65,14 +126,39 @@ FreeplaySystem::FreeplaySystem(const AeroelasticModel& model, const SimOptions& 
     if (!ae) cgd_(find_name(S_.states, "theta_m_dot")) -= 1.0 / act.N;
 
     // Contact damper from the coefficient of restitution (docs/simulation.md); none for δ = 0.
-    const double eps = opt_.freeplay.restitution;
-    if (eps < 1.0 && delta_ > 0) {
-        const double le = std::log(eps);
-        const double zeta = -le / std::sqrt(M_PI * M_PI + le * le);
-        const double Ia = data.structure.I_alpha;
+    const double Ia = data.structure.I_alpha, Jo = act.J_m * act.N * act.N;
+    if (delta_ > 0) {
         // Grounded shaft: the output side is rigid, J_eff = I_α.
-        const double j_eff = ae ? Ia : Ia * (act.J_m * act.N * act.N) / (Ia + act.J_m * act.N * act.N);
-        cc_ = 2.0 * zeta * std::sqrt(k_ * j_eff);
+        const double j_eff = ae ? Ia : Ia * Jo / (Ia + Jo);
+        cc_ = restitution_damping(opt_.freeplay.restitution, k_, j_eff);
+    }
+
+    // Travel stops. The fin's acts on α against the ground: inertia I_α − S_α²/m with the
+    // plunge free (the pitch spring is not impulsive); the shaft's on θ through a torque
+    // on the output shaft (τ/N on the rotor): inertia J_m N².
+    const auto make_stop = [&](const TravelStop& o, const RowVectorXd& y, const RowVectorXd& yd,
+                               const VectorXd& col, double j, int unit) {
+        StopLaw st;
+        st.on = o.enabled();
+        if (!st.on) return st;
+        st.y = y;
+        st.yd = yd;
+        st.col = col;
+        st.limit = o.limit;
+        st.k = o.stiffness > 0 ? o.stiffness : 100.0 * k_;
+        st.c = restitution_damping(o.restitution, st.k, j);
+        st.j = j;
+        st.unit = unit;
+        return st;
+    };
+    const Structure& str = data.structure;
+    const double S = str.static_moment();
+    const double j_fin = str.plunge_mass > 0 ? Ia - S * S / str.plunge_mass : Ia;
+    fin_stop_ = make_stop(opt_.stops.fin, ca_, cad_, bM_, j_fin, 15);
+    if (!ae) {
+        RowVectorXd ctd = RowVectorXd::Zero(np_);
+        ctd(find_name(S_.states, "theta_m_dot")) = ct_(find_name(S_.states, "theta_m"));
+        shaft_stop_ = make_stop(opt_.stops.shaft, ct_, ctd, bcur_ / (kt_ * act.N), Jo, 75);
     }
 
     state_names_ = S_.states;
@@ -126,7 +212,7 @@ RowVectorXd FreeplaySystem::signal_row(const std::string& name) const {
 }
 
 ModeSystem FreeplaySystem::mode(int id) const {
-    const int c = id % kModes, s = id / kModes;
+    const int c = id % kModes, s = (id / kModes) % 3;
     ModeSystem M;
     M.A = MatrixXd::Zero(n_, n_);
     M.E = MatrixXd::Zero(n_, m_);
@@ -142,6 +228,13 @@ ModeSystem FreeplaySystem::mode(int id) const {
     }
     M.A.topLeftCorner(np_, np_) = S_.A + bcorr_ * r;
     M.f.head(np_) = bcorr_ * r0;
+    for (const StopLaw* st : {&fin_stop_, &shaft_stop_}) {
+        const int a = st->on ? st->state(id) : 0;
+        if (a != 1 && a != 2) continue;
+        // −(k (y ∓ limit) + c ẏ) through the stop's column.
+        M.A.topLeftCorner(np_, np_) -= st->col * (st->k * st->y + st->c * st->yd);
+        M.f.head(np_) += st->col * ((a == 1 ? 1.0 : -1.0) * st->k * st->limit);
+    }
     M.E.col(0).head(np_) = bF_;
     M.E.col(1).head(np_) = bM_;
     if (opt_.loop == Loop::Plant || (opt_.loop == Loop::ClosedLoop && !cont_)) {
@@ -162,7 +255,7 @@ ModeSystem FreeplaySystem::mode(int id) const {
 }
 
 std::vector<Guard> FreeplaySystem::guards(int id) const {
-    const int c = id % kModes, s = id / kModes;
+    const int c = id % kModes, s = (id / kModes) % 3;
     std::vector<Guard> g;
     const RowVectorXd zero_u = RowVectorXd::Zero(m_);
     RowVectorXd cg = RowVectorXd::Zero(n_), cgd = RowVectorXd::Zero(n_);
@@ -171,67 +264,79 @@ std::vector<Guard> FreeplaySystem::guards(int id) const {
     auto add = [&](const RowVectorXd& row, const RowVectorXd& e, double d, int dir, int target) {
         g.push_back(Guard{row, e, d, dir, target});
     };
-    if (delta_ > 0) {
-        const int base = kModes * s;
-        const RowVectorXd fp = k_ * cg + cc_ * cgd;  // damped contact force, + side
-        const bool damped = cc_ > 0;
-        switch (c) {
-            case 0:
-                add(cg, zero_u, -delta_, +1, base + 1);
-                add(cg, zero_u, delta_, -1, base + 2);
-                break;
-            case 1:
-                if (damped) add(fp, zero_u, -k_ * delta_, -1, base + 3);
-                add(cg, zero_u, -delta_, -1, base + 0);
-                break;
-            case 2:
-                if (damped) add(fp, zero_u, k_ * delta_, +1, base + 4);
-                add(cg, zero_u, delta_, +1, base + 0);
-                break;
-            case 3:
-                add(cg, zero_u, -delta_, -1, base + 0);
-                add(fp, zero_u, -k_ * delta_, +1, base + 1);
-                break;
-            case 4:
-                add(cg, zero_u, delta_, +1, base + 0);
-                add(fp, zero_u, k_ * delta_, -1, base + 2);
-                break;
-            default:
-                break;
-        }
-    }
+    if (delta_ > 0) contact_guards(c, cg, cgd, delta_, k_, cc_, id - c, 1, zero_u, g);
     if (cont_ && sat_modes_) {
         const RowVectorXd tz = kt_ * iz_, tu = kt_ * iu_;
+        const int base = id - kModes * s;
         if (s == 0) {
-            add(tz, tu, -tp_, +1, c + kModes);
-            add(tz, tu, tp_, -1, c + 2 * kModes);
+            add(tz, tu, -tp_, +1, base + kModes);
+            add(tz, tu, tp_, -1, base + 2 * kModes);
         } else if (s == 1) {
-            add(tz, tu, -tp_, -1, c);
+            add(tz, tu, -tp_, -1, base);
         } else {
-            add(tz, tu, tp_, +1, c);
+            add(tz, tu, tp_, +1, base);
         }
+    }
+    for (const StopLaw* st : {&fin_stop_, &shaft_stop_}) {
+        if (!st->on) continue;
+        RowVectorXd y = RowVectorXd::Zero(n_), yd = RowVectorXd::Zero(n_);
+        y.head(np_) = st->y;
+        yd.head(np_) = st->yd;
+        const int a = st->state(id);
+        contact_guards(a, y, yd, st->limit, st->k, st->c, id - st->unit * a, st->unit, zero_u, g);
     }
     return g;
 }
 
 int FreeplaySystem::initial_mode(const VectorXd& z, const VectorXd& u) const {
     int c = 1;  // δ = 0: the linear spring (contact+ with δ = 0 and no damper)
-    if (delta_ > 0) {
-        const double g = gap(z), gd = gap_rate(z);
-        // On a boundary the gap rate decides (entering contact or not).
-        if (g > delta_ || (g == delta_ && gd > 0))
-            c = (cc_ > 0 && k_ * (g - delta_) + cc_ * gd < 0) ? 3 : 1;
-        else if (g < -delta_ || (g == -delta_ && gd < 0))
-            c = (cc_ > 0 && k_ * (g + delta_) + cc_ * gd > 0) ? 4 : 2;
-        else
-            c = 0;
-    }
+    if (delta_ > 0) c = contact_state(gap(z), gap_rate(z), delta_, k_, cc_);
     int s = 0;
     if (cont_ && sat_modes_) {
         const double T = kt_ * (iz_.dot(z) + iu_.dot(u));
         s = T > tp_ ? 1 : (T < -tp_ ? 2 : 0);
     }
-    return c + kModes * s;
+    int id = c + kModes * s;
+    for (const StopLaw* st : {&fin_stop_, &shaft_stop_}) {
+        if (!st->on) continue;
+        const auto xp = z.head(np_);
+        id += st->unit * contact_state(st->y.dot(xp), st->yd.dot(xp), st->limit, st->k, st->c);
+    }
+    return id;
+}
+
+std::vector<int> FreeplaySystem::reachable_modes() const {
+    // Separated states only with a contact damper.
+    const auto states = [](bool on, double damper) {
+        return !on ? std::vector<int>{0}
+                   : (damper > 0 ? std::vector<int>{0, 1, 2, 3, 4} : std::vector<int>{0, 1, 2});
+    };
+    std::vector<int> contact = delta_ > 0 ? states(true, cc_) : std::vector<int>{1};
+    const std::vector<int> saturation =
+        cont_ && sat_modes_ ? std::vector<int>{0, 1, 2} : std::vector<int>{0};
+    std::vector<int> ids;
+    for (const int b : states(shaft_stop_.on, shaft_stop_.c))
+        for (const int a : states(fin_stop_.on, fin_stop_.c))
+            for (const int s : saturation)
+                for (const int c : contact) ids.push_back(c + kModes * s + 15 * a + 75 * b);
+    return ids;
+}
+
+double FreeplaySystem::event_step_limit(int mode) const {
+    double h = std::numeric_limits<double>::infinity();
+    for (const StopLaw* st : {&fin_stop_, &shaft_stop_}) {
+        const int a = st->on ? st->state(mode) : 0;
+        if (a == 1 || a == 2) h = std::min(h, 0.25 * M_PI * std::sqrt(st->j / st->k));
+    }
+    return h;
+}
+
+double FreeplaySystem::fin_stop_moment(const VectorXd& z, int mode) const {
+    return -fin_stop_.force(z.head(np_), mode);
+}
+
+double FreeplaySystem::shaft_stop_torque(const VectorXd& z, int mode) const {
+    return -shaft_stop_.force(z.head(np_), mode);
 }
 
 double FreeplaySystem::contact_force(const VectorXd& z, int mode) const {
@@ -245,7 +350,7 @@ double FreeplaySystem::contact_force(const VectorXd& z, int mode) const {
 double FreeplaySystem::current(const VectorXd& z, const VectorXd& u, int mode) const {
     if (opt_.loop == Loop::Aeroelastic) return 0.0;
     if (!cont_) return u(2);
-    const int s = mode / kModes;
+    const int s = (mode / kModes) % 3;
     if (s == 1) return tp_ / kt_;
     if (s == 2) return -tp_ / kt_;
     return iz_.dot(z) + iu_.dot(u);
@@ -267,6 +372,9 @@ FreeplaySystem::Signals FreeplaySystem::signals(const VectorXd& z, const VectorX
     // extra M_ext and (with the EMA) as −corr/(k_T N) of current.
     Eigen::Vector3d v(u(0), u(1) + corr, 0.0);
     if (opt_.loop != Loop::Aeroelastic) v(2) = s.current - corr / (kt_ * N_);
+    // The stops' moments enter as the freeplay correction does (none when off).
+    if (fin_stop_.on) v(1) += fin_stop_moment(z, mode);
+    if (shaft_stop_.on) v(2) += shaft_stop_torque(z, mode) / (kt_ * N_);
     const Eigen::Vector2d zq = Cz_ * xp + Dz_ * v;
     s.z_q_h = zq(0);
     s.z_q_alpha = zq(1);

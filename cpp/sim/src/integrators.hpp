@@ -23,6 +23,10 @@ public:
                            const Eigen::VectorXd& u, const std::vector<double>& out_times,
                            const Observer& observe, std::vector<ContactEvent>& events,
                            SimStats& stats) = 0;
+    // Builds what later integrations would build on first use (every reachable mode;
+    // exact path: the propagators over the output interval h_out and its fractions), so
+    // that integrate() no longer allocates. Results are unchanged. Default: nothing.
+    virtual void prepare(double /*h_out*/) {}
 };
 
 std::unique_ptr<SegmentIntegrator> make_cvode_integrator(const FreeplaySystem& sys,

@@ -1,7 +1,8 @@
 """A campaign on Dask: every sample not yet checkpointed is computed by a pure function
 of (campaign, index), in tasks with deterministic keys; results are checkpointed by the
-client as they arrive (``DIR/samples/NNNNNN.json``, written to a temporary file and
-renamed, so a killed run leaves whole files only) and assembled in index order (then
+client as they arrive (``DIR/samples/NNNNNN.json``, written durably and sealed with a
+checksum, :mod:`asecli.runner.durable`: a killed run leaves whole files only, and a file
+damaged afterwards is recomputed, never read) and assembled in index order (then
 flight-point order), so the table depends neither on the workers nor on the order in
 which they finish.
 
@@ -16,9 +17,9 @@ refuses, a numerical failure) is final.
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
+from ..runner.durable import Corrupt, seal, unseal, write_atomic
 from .evaluate import (POINT_COLUMNS, blank_rows, evaluate_sample, result_columns,
                        result_rows, sample_result)
 from .summary import summarise
@@ -42,8 +43,8 @@ def read_checkpoints(campaign, folder) -> dict:
     folder = Path(folder)
     for k in range(campaign.samples):
         try:
-            c = json.loads(_checkpoint_path(folder, k).read_text())
-        except (OSError, ValueError):
+            c = unseal(_checkpoint_path(folder, k).read_text())
+        except (OSError, UnicodeDecodeError, Corrupt):
             continue
         if isinstance(c, dict) and c.get("campaign") == digest and not c.get("retry"):
             rows[k] = c["row"]
@@ -51,11 +52,8 @@ def read_checkpoints(campaign, folder) -> dict:
 
 
 def _write_checkpoint(folder: Path, k: int, row: dict, digest: str, retry: bool) -> None:
-    path = _checkpoint_path(folder, k)
-    tmp = path.with_name(path.name + f".{os.getpid()}.tmp")
-    tmp.write_text(json.dumps({"campaign": digest, "retry": retry, "row": row},
-                              allow_nan=False))
-    os.replace(tmp, path)
+    write_atomic(_checkpoint_path(folder, k), seal({"campaign": digest, "retry": retry,
+                                                    "row": row}))
 
 
 def failed_row(campaign, k: int, error) -> dict:
@@ -82,18 +80,47 @@ def write_table(path, campaign, rows: list) -> None:
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    from .spec import parameter_unit
-
-    cols = ([("sample", "int", "-")] + [(n, kind, unit) for n, kind, unit, _ in POINT_COLUMNS]
-            + [(p, "float", parameter_unit(p)) for p in campaign.parameters]
-            + [(n, kind, unit) for n, kind, unit, _ in result_columns(campaign)]
-            + [("status", "str", "-"), ("message", "str", "-")])
+    cols = _columns(campaign)
     fields = [pa.field(n, _arrow_type(kind), metadata={"unit": unit}) for n, kind, unit in cols]
     table = pa.table({n: pa.array([r[n] for r in rows], _arrow_type(kind))
                       for n, kind, _ in cols}, schema=pa.schema(fields))
-    tmp = Path(str(path) + ".tmp")
-    pq.write_table(table, tmp)
-    os.replace(tmp, path)
+    sink = pa.BufferOutputStream()
+    pq.write_table(table, sink)
+    write_atomic(path, sink.getvalue().to_pybytes())
+
+
+def _columns(campaign) -> list:
+    """(name, kind, unit) of the results table's columns."""
+    from .spec import parameter_unit
+
+    return ([("sample", "int", "-")] + [(n, kind, unit) for n, kind, unit, _ in POINT_COLUMNS]
+            + [(p, "float", parameter_unit(p)) for p in campaign.parameters]
+            + [(n, kind, unit) for n, kind, unit, _ in result_columns(campaign)]
+            + [("status", "str", "-"), ("message", "str", "-")])
+
+
+def table_bytes(campaign) -> float:
+    """Estimated memory [bytes] of a campaign's results: one row per sample and flight
+    point, every value held as a Python object in its row (~70 B measured) and again in
+    the Arrow table and the checkpoints read back, taken as ``TABLE_VALUE_BYTES`` each."""
+    return campaign.samples * len(campaign.flight_points) * len(_columns(campaign)) \
+        * TABLE_VALUE_BYTES
+
+
+def check_table_size(campaign) -> None:
+    """Refuse, before computing, a campaign whose results would exceed
+    ``CAMPAIGN_MAX_TABLE_BYTES`` in memory."""
+    from ..defaults import CAMPAIGN_MAX_TABLE_BYTES
+    from ..errors import InvalidInput
+
+    need = table_bytes(campaign)
+    if need > CAMPAIGN_MAX_TABLE_BYTES:
+        n = len(campaign.flight_points)
+        raise InvalidInput(
+            f"campaign.samples = {campaign.samples} × {n} flight point{'s' * (n != 1)} = "
+            f"{campaign.samples * n:.3g} result rows of {len(_columns(campaign))} values: about "
+            f"{need / 1024**3:.3g} GiB in memory, above the limit of "
+            f"{CAMPAIGN_MAX_TABLE_BYTES / 1024**3:g} GiB; fewer samples or flight points")
 
 
 def read_table(path) -> list:
@@ -102,6 +129,9 @@ def read_table(path) -> list:
 
     return pq.read_table(path).to_pylist()
 
+
+# Memory of one value of the results table, as estimated by table_bytes [bytes].
+TABLE_VALUE_BYTES = 100
 
 # Tasks per worker thread: enough for the load to balance and for checkpoints to come
 # often, few enough that Dask's cost per task (~10 ms) is small against the samples'
@@ -165,6 +195,7 @@ def _compute(campaign, missing, folder, workers, scheduler, progress, done) -> i
 def run_campaign(campaign, out_dir, *, workers=None, scheduler=None, progress=None) -> dict:
     """See :func:`asecli.campaign.run_campaign`. The summary gains ``computed`` (samples
     computed by this run), ``reused`` (read from checkpoints) and ``files``."""
+    check_table_size(campaign)
     out = Path(out_dir)
     folder = out / SAMPLES_DIR
     done = read_checkpoints(campaign, folder)
@@ -188,5 +219,5 @@ def run_campaign(campaign, out_dir, *, workers=None, scheduler=None, progress=No
     from ..report.campaign_report import write_campaign_report
 
     write_campaign_report(out, campaign, rows, summary)
-    (out / SUMMARY).write_text(json.dumps(summary, indent=2, allow_nan=False) + "\n")
+    write_atomic(out / SUMMARY, json.dumps(summary, indent=2, allow_nan=False) + "\n")
     return summary

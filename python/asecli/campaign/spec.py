@@ -18,6 +18,7 @@ from typing import Optional
 
 from .. import _core
 from ..errors import InvalidInput
+from ..io.checks import is_finite_number
 
 __all__ = ["CampaignKey", "CAMPAIGN_SCHEMA", "ANALYSES", "Dispersion", "GridAxis",
            "FlightPoint", "Campaign", "load_campaign", "parameter_unit"]
@@ -266,10 +267,6 @@ def _declared(table) -> set:
     return {k.key for k in CAMPAIGN_SCHEMA if k.table == table}
 
 
-def _number(v) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-
-
 class _Reader:
     """Typed reads of one table that refuse undeclared keys, naming file and key."""
 
@@ -297,7 +294,7 @@ class _Reader:
         v = self.get(key, required)
         if v is None:
             return default
-        bad = (not _number(v) or (lo is not None and (v <= lo if lo_open else v < lo))
+        bad = (not is_finite_number(v) or (lo is not None and (v <= lo if lo_open else v < lo))
                or (hi is not None and v > hi))
         if bad:
             rng = "" if lo is None else (f" > {lo:g}" if lo_open else f" >= {lo:g}")
@@ -563,7 +560,7 @@ def _nominal(fail, key, model_raw, freeplay):
         fail(f"a {keys[key]} key cannot be dispersed (numbers only)")
     table, leaf = key.split(".", 1)
     nominal = model_raw.get(table, {}).get(leaf)
-    if nominal is not None and not _number(nominal):
+    if nominal is not None and not is_finite_number(nominal):
         fail(f"the base model's value {nominal!r} is not a number")
     return nominal
 
@@ -596,7 +593,7 @@ def _axis(path, key, spec, model_raw, freeplay) -> GridAxis:
     if "values" in spec:
         v = spec["values"]
         if not (isinstance(v, list) and 1 <= len(v) <= MAX_AXIS_POINTS
-                and all(map(_number, v))):
+                and all(map(is_finite_number, v))):
             fail(f"values = {v!r}: must be a list of 1..{MAX_AXIS_POINTS} finite numbers")
         xs = [float(x) for x in v]
     else:
@@ -656,12 +653,12 @@ def _dispersion(path, key, spec, model_raw, freeplay) -> Dispersion:
         x = Dispersion(key, "normal", mode, sigma, sigma, nominal)
     else:
         u = spec["uniform"]
-        if _number(u):
+        if is_finite_number(u):
             width = r.number("uniform", lo=0, lo_open=True)
             if scale:
                 fail("uniform = r is ± r about the nominal; scale needs uniform = [a, b]")
             x = Dispersion(key, "uniform", mode, -width, width, nominal, centred=True)
-        elif isinstance(u, list) and len(u) == 2 and all(map(_number, u)) and u[0] < u[1]:
+        elif isinstance(u, list) and len(u) == 2 and all(map(is_finite_number, u)) and u[0] < u[1]:
             if mode == "relative":
                 fail("uniform = [a, b] needs scale = true (factors on the nominal) or "
                      "absolute = true (the key's unit)")

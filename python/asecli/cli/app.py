@@ -11,10 +11,10 @@ from __future__ import annotations
 
 import sys
 
-from . import campaign, openloop, runner, simulate, synthesis
+from . import campaign, codegen, fmu, openloop, runner, simulate, synthesis
 from .common import RAW, Parser, VersionAction, run
 
-GROUPS = (openloop, synthesis, simulate, runner, campaign)
+GROUPS = (openloop, synthesis, simulate, fmu, codegen, runner, campaign)
 
 
 def build_parser() -> Parser:

@@ -61,7 +61,7 @@ def _watch(fd):
 
         for child in multiprocessing.active_children():
             child.terminate()
-        # The synthesis worker dies with us (PR_SET_PDEATHSIG in riccati._serve).
+        # The SLICOT worker dies with us (PR_SET_PDEATHSIG in asecli.lti.bounded._serve).
         os._exit(EXIT_INTERRUPTED)
 
 

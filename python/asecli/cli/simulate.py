@@ -2,6 +2,8 @@
 (a case and a controller), one run or an LCO sweep beside the describing function."""
 from __future__ import annotations
 
+import math
+
 from ..defaults import (FREEPLAYS_DEG, MAX_SIM_RUNS, PULSE_MS, SAMPLE_RATE_HZ, SIM_ATOL, SIM_MAX_STEPS,
                         SIM_RTOL, SIM_T_END_S)
 from .common import (add_command, case_arg, degrees, emit, examples, load, output_options,
@@ -42,6 +44,10 @@ def register(sub):
     sm.add_argument("--pulse-ms", type=float, default=PULSE_MS, metavar="MS",
                     help="pulse length [ms]")
     sm.add_argument("--t-end", type=float, default=SIM_T_END_S, metavar="T", help="run length [s]")
+    sm.add_argument("--schedule", metavar="CSV",
+                    help="flight condition over time: CSV with columns t [s], speed [m/s], "
+                         "density [kg/m^3] or altitude [m] (ISA), mach (optional); applied "
+                         "every 10 ms (docs/simulation.md)")
     sm.add_argument("--integrator", choices=("cvode", "exact"), default="cvode",
                     help="cvode: CVODE BDF with contact root finding; exact: matrix exponential "
                          "between contact events")
@@ -49,6 +55,17 @@ def register(sub):
                     help="rate of the recorded samples [Hz]")
     sm.add_argument("--restitution", type=float, default=1.0,
                     help="contact coefficient of restitution (1 = no contact damper)")
+    # None: no stop (the engine's limit is then infinite)
+    sm.add_argument("--fin-stop-deg", type=float, default=None, metavar="DEG",
+                    help="travel stop at ±DEG of fin pitch (default: none; docs/simulation.md: "
+                         "Travel stops)")
+    sm.add_argument("--shaft-stop-deg", type=float, default=None, metavar="DEG",
+                    help="travel stop at ±DEG of the actuator output shaft, case mode only "
+                         "(default: none)")
+    sm.add_argument("--stop-stiffness", type=float, default=0.0, metavar="NM_PER_RAD",
+                    help="stiffness of the travel stops [N m/rad] (default 0 = 100 k_alpha)")
+    sm.add_argument("--stop-restitution", type=float, default=1.0,
+                    help="coefficient of restitution of the travel stops (1 = no damper)")
     sm.add_argument("--rtol", type=float, default=SIM_RTOL, help="CVODE relative tolerance")
     sm.add_argument("--atol", type=float, default=SIM_ATOL,
                     help="CVODE absolute tolerance (SI state units)")
@@ -114,6 +131,16 @@ def cmd_simulate(a):
     if kind == "model" and a.controller is not None:
         raise InvalidInput("--controller needs a case (its design point and plant): "
                            "asecli simulate --case N|FILE --controller K.json")
+    if a.lco_sweep and a.schedule:
+        raise InvalidInput("--schedule does not combine with --lco-sweep (each sweep point "
+                           "is one frozen flight condition)")
+    stops = a.fin_stop_deg is not None or a.shaft_stop_deg is not None
+    if a.lco_sweep and stops:
+        raise InvalidInput("--fin-stop-deg/--shaft-stop-deg do not combine with --lco-sweep "
+                           "(the sweep's amplitudes are of the freeplay LCO without stops)")
+    if kind == "model" and a.shaft_stop_deg is not None:
+        raise InvalidInput("--shaft-stop-deg needs a case: the model run grounds the shaft "
+                           "(theta = 0)")
     if a.lco_sweep:
         _lco_sweep(a, kind, spec)
     else:
@@ -169,8 +196,13 @@ def _single_run(a, kind, spec):
                   output_rate=a.output_rate, restitution=a.restitution, rtol=a.rtol,
                   atol=a.atol, max_steps=a.max_steps, pulse_ms=a.pulse_ms,
                   pulse_force=a.pulse_force,
-                  sensitivity=False if a.no_sensitivity else "auto")
+                  sensitivity=False if a.no_sensitivity else "auto",
+                  schedule=a.schedule,
+                  fin_stop_deg=math.inf if a.fin_stop_deg is None else a.fin_stop_deg,
+                  stop_stiffness=a.stop_stiffness, stop_restitution=a.stop_restitution)
     if kind == "case":
+        common["shaft_stop_deg"] = (math.inf if a.shaft_stop_deg is None
+                                    else a.shaft_stop_deg)
         r = simulate_case(case_arg(spec), a.controller, a.q, command=a.command_kind,
                           command_deg=a.command_deg, command_start=a.command_start,
                           command_ms=a.command_ms, command_hz=a.command_hz,
@@ -192,7 +224,9 @@ def _single_run(a, kind, spec):
     lines = [f"{r.model} {r.loop} run, {r.integrator}: q = {r.q:.2f} Pa, U = {r.speed:.3f} m/s, "
              f"δ = {r.freeplay_deg:g}°, {r.t_reached:g} of {r.t_end:g} s, "
              f"{d['steps']} steps, {d['events']} contact/saturation events, "
-             f"{r.stats['wall_seconds']:.3f} s wall"]
+             f"{r.stats['wall_seconds']:.3f} s wall"
+             + (f"; flight condition from {a.schedule} (q and U above: the options', "
+                "replaced from t = 0)" if a.schedule else "")]
     if L:
         lines.append(f"LCO: {L.status}; amplitude α − θ {L.amplitude_deg:.5g}°, pitch "
                      f"{L.pitch_amplitude_deg:.5g}°, f = {L.frequency_hz:.4f} Hz"

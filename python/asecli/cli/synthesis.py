@@ -23,6 +23,15 @@ def register(sub):
     sy.add_argument("--timeout", type=float, default=SYNTHESIS_TIMEOUT_S,
                     help="wall-time limit of the synthesis worker [s] "
                          f"(default {SYNTHESIS_TIMEOUT_S:g})")
+    sy.add_argument("--objective", choices=("hinf", "h2", "mixed"),
+                    help="replace the case's [synthesis] objective: hinf / h2 (SLICOT "
+                         "Riccati designs) or mixed (LMI H2/H∞, docs/mixed.md)")
+    trade = sy.add_mutually_exclusive_group()
+    trade.add_argument("--h2-weight", type=float, metavar="W",
+                       help="mixed: minimise γ∞ + W·|T2|2² (replaces the case's trade-off)")
+    trade.add_argument("--hinf-bound", type=float, metavar="G",
+                       help="mixed: minimise |T2|2 subject to γ∞ <= G (replaces the case's "
+                            "trade-off)")
     output_options(sy)
 
     an = add_command(sub, "analyze", cmd_analyze,
@@ -105,7 +114,13 @@ def cmd_synth(a):
 
     from ..synthesis.design import design_controller, reduced_path
 
-    case = load_case(a.case)
+    overrides = _synth_overrides(a)
+    if overrides:
+        from ..io.cases import load_case as load_case_file
+
+        case = load_case_file(case_path(a.case), overrides)
+    else:
+        case = load_case(a.case)
     d = design_controller(case, timeout=a.timeout, progress=stage(a))
     s = d.summary()
     if a.out is None:  # under out/ (git-ignored), never loose in the working directory
@@ -119,7 +134,8 @@ def cmd_synth(a):
     measure = (f"γ = {s['gamma']:.6g} (optimum in [{s['gamma_bracket'][0]:.6g}, "
                f"{s['gamma_bracket'][1]:.6g}])" if s["type"] == "hinf"
                else f"μ = {s['mu_peak']:.6g} after {len(s['iterations']) - 1} D-K steps"
-               if s["type"] == "mu" else f"|T|2 = {s['h2_norm']:.6g}")
+               if s["type"] == "mu" else d.result.summary() if s["type"] == "mixed"
+               else f"|T|2 = {s['h2_norm']:.6g}")
     nr = s["weighted_norm_reduced"]
     text = "\n".join([
         f"case {s['case']} ({s['method']}-method, {s['type']}): plant {s['plant_states']} states; "
@@ -128,6 +144,25 @@ def cmd_synth(a):
         f"{s['reduced_states']}: weighted norm {'unstable loop' if nr is None else f'{nr:.6g}'}"]
         + [f"wrote {f}" for f in s.get("files", [])])
     emit(s, a.json, text)
+
+
+def _synth_overrides(a) -> dict:
+    """Case-file overrides of ``synth --objective/--h2-weight/--hinf-bound``; a trade-off
+    given here replaces the file's (the other key is removed)."""
+    from ..errors import InvalidInput
+
+    out = {}
+    if a.objective:
+        out["synthesis.objective"] = a.objective
+    for flag, key, other in (("h2_weight", "h2_weight", "hinf_bound"),
+                             ("hinf_bound", "hinf_bound", "h2_weight")):
+        value = getattr(a, flag)
+        if value is not None:
+            if not (value > 0 and value < float("inf")):
+                raise InvalidInput(f"--{flag.replace('_', '-')} = {value:g}: must be a finite "
+                                   "number > 0")
+            out[f"synthesis.{key}"], out[f"synthesis.{other}"] = value, None
+    return out
 
 
 def cmd_analyze(a):

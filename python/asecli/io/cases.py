@@ -15,7 +15,8 @@ Layout (``data/cases/case01.toml`` is a complete example)::
     [design]     altitude_m, mach, label (optional), q_source_Pa (optional)
     [method]     name = "q" | "g" | "gq" | "gk"; q_dist_Pa (q); delta_c_Nms_per_rad
                  (g, gq, gk); stiffness_fraction (gk)
-    [synthesis]  type = "hinf" | "h2" | "mu", reduced_order, reduction
+    [synthesis]  type = "hinf" | "h2" | "mu", reduced_order, reduction; objective =
+                 "mixed" with hinf_channels, h2_channels, hinf_bound | h2_weight
     [reference]  omega_hz, zeta                      (W_model)
     [weights.W_*] one table per weight; a first-order weight takes its gain and one of
                  omega_* + kappa, corners_* = [first, second], or g_10hz_* + kappa
@@ -32,14 +33,17 @@ from .. import _core
 from ..synthesis import weights as wf
 from ..engine.data import data_dir
 from ..errors import InvalidInput
+from .checks import is_finite_number
 from ..engine.model import Model, load_model
-from ..synthesis.plant import WIRING, Z_Q_MARGIN, GeneralisedPlant, generalised_plant, max_z_q
+from ..synthesis.plant import (CHANNEL_NAMES, WIRING, Z_Q_MARGIN, GeneralisedPlant,
+                               generalised_plant, max_z_q)
 
 __all__ = ["Case", "DesignPoint", "load_case", "bundled_case", "SCHEMA_VERSION", "COMBINATIONS",
            "SYNTHESIS_TYPES", "REDUCTIONS", "WEIGHTS"]
 
 SCHEMA_VERSION = 1
 SYNTHESIS_TYPES = ("hinf", "h2", "mu")
+OBJECTIVES = ("hinf", "h2", "mixed")
 REDUCTIONS = ("balanced", "hankel", "singular-perturbation")
 # Method × controller type pairs the spec defines: cases 1–9 cross q/g/gq with all three
 # types; the gk-method exists only as an extension of the H∞ g-method (case 4).
@@ -210,6 +214,22 @@ CASE_SCHEMA = (
     CaseKey("synthesis", ("gamma_backoff",), "number", "-", "in [0, 1]",
             "optional (default 0), hinf only",
             "Fraction by which γ is backed off from the optimum."),
+    CaseKey("synthesis", ("objective",), "string", "-", " | ".join(OBJECTIVES),
+            "optional (default: type), not with mu",
+            "Replaces type: hinf, h2 the SLICOT Riccati designs; mixed the LMI H2/H∞ "
+            "design (docs/mixed.md)."),
+    CaseKey("synthesis", ("hinf_channels",), "list of strings", "-",
+            "channel names of the method's plant", "required by objective = mixed",
+            "Channels whose joint H∞ norm is bounded (e.g. [\"dq\", \"sensor\"])."),
+    CaseKey("synthesis", ("h2_channels",), "list of strings", "-",
+            "channel names of the method's plant", "required by objective = mixed",
+            "Channels whose joint H2 norm is minimised (e.g. [\"performance\"])."),
+    CaseKey("synthesis", ("hinf_bound",), "number", "-", "> 0",
+            "mixed, both channel lists non-empty: this or h2_weight",
+            "H2 minimised subject to γ∞ ≤ hinf_bound (the primary trade-off)."),
+    CaseKey("synthesis", ("h2_weight",), "number", "-", "> 0",
+            "mixed, both channel lists non-empty: this or hinf_bound",
+            "γ∞ + h2_weight·‖T₂‖₂² minimised."),
     CaseKey("reference", _spell("omega", _FREQUENCY), "number", "Hz or rad/s", "> 0",
             "required", "Natural frequency of W_model, the desired command response."),
     CaseKey("reference", ("zeta",), "number", "-", "> 0", "required", "Damping ratio of W_model."),
@@ -318,7 +338,7 @@ class _Table:
         return self._check_number(key, v, lo, hi, positive, below)
 
     def _check_number(self, key, v, lo, hi, positive, below):
-        ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+        ok = is_finite_number(v)
         ok = ok and (not positive or v > 0) and (lo is None or v >= lo)
         ok = ok and (hi is None or v <= hi) and (below is None or v < below)
         if not ok:
@@ -412,7 +432,8 @@ class Case:
     """A validated case study; :meth:`plant` assembles its generalised plant.
 
     ``number`` is None for a case outside the spec's thirteen (e.g. a gk-method study).
-    ``synthesis`` is the controller type (``"hinf"``, ``"h2"``, ``"mu"``). ``q_dist``
+    ``synthesis`` is the controller type (``"hinf"``, ``"h2"``, ``"mu"``, or ``"mixed"``
+    with ``mixed`` its settings, docs/mixed.md). ``q_dist``
     [Pa], ``delta_c`` [N m s/rad] and ``stiffness_fraction`` are set for the methods
     that take them. ``weights`` holds the built SISO weights in SI units under the plant's
     names (:data:`asecli.synthesis.plant.WIRING`), the diagonal W_q1/W_q2 as ``W_q1_h``,
@@ -437,6 +458,7 @@ class Case:
     stiffness_fraction: Optional[float]
     weights: dict
     gamma_backoff: float = 0.0
+    mixed: Optional[dict] = None   # objective "mixed": channel lists and the trade-off
 
     def __repr__(self) -> str:
         """A readable summary: what is designed, where, and from which files."""
@@ -489,6 +511,7 @@ class Case:
             "design": dataclasses.asdict(self.design), "method": self.method,
             "synthesis": self.synthesis, "reduced_order": self.reduced_order,
             "reduction": self.reduction, "gamma_backoff": self.gamma_backoff,
+            "mixed": self.mixed,
             "q_dist": self.q_dist,
             "implied_q_dist": self.implied_q_dist(), "delta_c": self.delta_c,
             "stiffness_fraction": self.stiffness_fraction,
@@ -537,7 +560,8 @@ def load_case(path, overrides: Optional[Mapping[str, object]] = None) -> Case:
     overrides : mapping, optional
         ``{"table.key": value}`` replacements applied before validation, e.g.
         ``{"weights.W_q2.omega_hz": 10.0}`` for the source's printed W_q2 corner. A
-        value given in one unit replaces the same quantity in any other unit.
+        value given in one unit replaces the same quantity in any other unit; None
+        removes the key.
 
     Raises
     ------
@@ -554,7 +578,7 @@ def load_case(path, overrides: Optional[Mapping[str, object]] = None) -> Case:
         raise InvalidInput(f"{path}: no such case file")
     try:
         raw = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as e:
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
         raise InvalidInput(f"{path}: malformed TOML: {e}") from None
     for dotted, value in (overrides or {}).items():
         _override(path, raw, dotted, value)
@@ -568,6 +592,9 @@ def _override(path, raw, dotted, value):
         table = table.get(t) if isinstance(table, dict) else None
         if not isinstance(table, dict):
             raise InvalidInput(f"{path}: override {dotted}: no table [{'.'.join(tables)}]")
+    if value is None:       # an override that removes the key (e.g. the other trade-off)
+        table.pop(key, None)
+        return
     stem, unit = _split_unit(key)
     if unit is not None:
         for other in [k for k in table if _split_unit(k)[0] == stem]:
@@ -629,7 +656,9 @@ def _build(path: Path, raw) -> Case:
     backoff = syn.number("gamma_backoff", 0.0, 1.0, required=False)
     if backoff is not None and kind != "hinf":
         syn.fail(f"synthesis.gamma_backoff applies to H-infinity designs only (type = {kind!r})")
-    syn.done("type, reduced_order, reduction, gamma_backoff")
+    objective, mixed = _objective(syn, kind, method)
+    syn.done("type, reduced_order, reduction, gamma_backoff, objective, hinf_channels, "
+             "h2_channels, hinf_bound | h2_weight")
 
     ref = top.table("reference")
     built = {"W_model": wf.reference_model(
@@ -664,9 +693,52 @@ def _build(path: Path, raw) -> Case:
 
     return Case(path=path, number=number, title=title, variant=variant, notes=notes,
                 model_path=model_path, model=model, design=design, method=method,
-                synthesis=kind, reduced_order=reduced_order, reduction=reduction,
-                gamma_backoff=backoff or 0.0,
+                synthesis=objective, reduced_order=reduced_order, reduction=reduction,
+                gamma_backoff=backoff or 0.0, mixed=mixed,
                 q_dist=q_dist, delta_c=delta_c, stiffness_fraction=fraction, weights=built)
+
+
+def _objective(syn: _Table, kind: str, method: str):
+    """(objective, mixed settings or None) of [synthesis] (docs/mixed.md, "Case-file
+    keys"): ``objective`` replaces ``type`` for H∞/H2 designs; "mixed" takes the channel
+    lists and at most one trade-off key."""
+    objective = syn.text("objective", OBJECTIVES, required=False)
+    keys = ("hinf_channels", "h2_channels", "hinf_bound", "h2_weight")
+    if objective is None or objective != "mixed":
+        given = [k for k in keys if syn.has(k)]
+        if given:
+            syn.fail(f"synthesis.{given[0]} applies to objective = \"mixed\" only")
+        if objective is not None and kind == "mu":
+            syn.fail(f"synthesis.objective = {objective!r} with type = \"mu\": the objective "
+                     "selects among the H∞, H2 and mixed designs, not D-K μ")
+        if objective is not None and objective not in COMBINATIONS[method]:
+            syn.fail(f"synthesis.objective = {objective!r} with method.name = {method!r}: "
+                     f"asecli defines the {method}-method only with "
+                     f"{', '.join(COMBINATIONS[method])}")
+        return objective or kind, None
+    if kind == "mu":
+        syn.fail("synthesis.objective = \"mixed\" with type = \"mu\": use type = \"hinf\"")
+    names = CHANNEL_NAMES[method]
+    lists = {}
+    for key in keys[:2]:
+        v = syn._get(key, True)
+        if (not isinstance(v, list) or not all(isinstance(x, str) for x in v)
+                or len(set(v)) != len(v) or not set(v) <= set(names)):
+            syn.fail(f"synthesis.{key} = {v!r}: must be a list of distinct channel names of "
+                     f"the {method}-method plant ({', '.join(names)})")
+        lists[key] = list(v)
+    if not lists["hinf_channels"] and not lists["h2_channels"]:
+        syn.fail("synthesis.hinf_channels and synthesis.h2_channels are both empty")
+    bound = syn.number("hinf_bound", positive=True, required=False)
+    weight = syn.number("h2_weight", positive=True, required=False)
+    both = lists["hinf_channels"] and lists["h2_channels"]
+    if both and (bound is None) == (weight is None):
+        syn.fail("synthesis: objective = \"mixed\" with H∞ and H2 channels needs exactly one "
+                 "of hinf_bound (H2 minimised subject to γ∞ <= bound) and h2_weight")
+    if not both and (bound is not None or weight is not None):
+        syn.fail(f"synthesis.{'hinf_bound' if bound is not None else 'h2_weight'}: a "
+                 "trade-off needs both hinf_channels and h2_channels non-empty")
+    return "mixed", {**lists, "hinf_bound": bound, "h2_weight": weight}
 
 
 def _apply_aero(t: _Table, data):

@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InvalidInput
+from .checks import is_finite_number
 from ..defaults import SAMPLE_RATE_HZ
 
 __all__ = ["Controller", "DEFAULT_RATE_HZ", "make_controller", "discretise",
@@ -185,6 +186,10 @@ def synthesis_provenance(result) -> dict:
     if isinstance(result, H2Result):
         return {"method": "h2", "h2_norm": result.h2_norm, "rcond": list(result.rcond),
                 "order": result.controller.nstates, "synthesis_time_s": result.time_s}
+    from ..synthesis.mixed import MixedResult
+
+    if isinstance(result, MixedResult):
+        return {"method": "mixed", **result.to_dict(), "order": result.controller.nstates}
     raise InvalidInput(f"synthesis_provenance: not a synthesis result: {type(result).__name__}")
 
 
@@ -225,13 +230,44 @@ def controller_from_dict(data, path="controller data") -> Controller:
             raise InvalidInput(f"{path}: missing key {where}{key}")
         return obj[key]
 
+    def text(obj, key, where=""):
+        v = get(obj, key, where)
+        if not isinstance(v, str):
+            raise InvalidInput(f"{path}: {where}{key} = {v!r}: must be a string")
+        return v
+
+    def signals(key):
+        block = get(data, key)
+        if not isinstance(block, list):
+            raise InvalidInput(f"{path}: {key} must be a list of {{name, unit}} signals")
+        names = [text(s, "name", f"{key}[].") for s in block]
+        units = {s["name"]: s.get("unit", "") for s in block}
+        for name, unit in units.items():
+            if not isinstance(unit, str):
+                raise InvalidInput(f"{path}: {key}[].unit of {name!r} = {unit!r}: must be a string")
+        if len(set(names)) != len(names):
+            raise InvalidInput(f"{path}: {key}: signal names {names} repeat")
+        return names, units
+
+    def number(obj, key, where):
+        v = get(obj, key, where)
+        if not is_finite_number(v) or v <= 0:
+            raise InvalidInput(f"{path}: {where}{key} = {v!r}: must be a finite number > 0")
+        return float(v)
+
+    if not isinstance(data, dict):
+        raise InvalidInput(f"{path}: must be a JSON object (an {FORMAT} file)")
     if get(data, "format") != FORMAT or get(data, "version") != VERSION:
         raise InvalidInput(f"{path}: not an {FORMAT} file of version {VERSION} "
                            f"(format {data.get('format')!r}, version {data.get('version')!r})")
-    inputs = [get(s, "name", "inputs[].") for s in get(data, "inputs")]
-    outputs = [get(s, "name", "outputs[].") for s in get(data, "outputs")]
-    states = list(get(data, "states"))
+    (inputs, input_units), (outputs, output_units) = signals("inputs"), signals("outputs")
+    states = get(data, "states")
+    if not (isinstance(states, list) and all(isinstance(s, str) for s in states)):
+        raise InvalidInput(f"{path}: states must be a list of state names")
     n, m, p = len(states), len(inputs), len(outputs)
+    provenance = get(data, "provenance")
+    if not isinstance(provenance, dict):
+        raise InvalidInput(f"{path}: provenance must be a JSON object")
 
     def mats(section):
         block = get(data, section)
@@ -240,7 +276,7 @@ def controller_from_dict(data, path="controller data") -> Controller:
             try:
                 M = np.asarray(get(block, key, f"{section}."), dtype=float)
                 M = M.reshape(shape) if M.size == shape[0] * shape[1] else None
-            except (TypeError, ValueError):
+            except (TypeError, ValueError, OverflowError):  # OverflowError: a huge int
                 M = None
             if M is None or not np.all(np.isfinite(M)):
                 raise InvalidInput(f"{path}: {section}.{key} must be a finite "
@@ -248,11 +284,11 @@ def controller_from_dict(data, path="controller data") -> Controller:
             out.append(M)
         return out
 
-    names = dict(inputs=inputs, outputs=outputs, states=states, name=get(data, "name"))
+    names = dict(inputs=inputs, outputs=outputs, states=states, name=text(data, "name"))
     K = ct.ss(*mats("continuous"), 0, **names)
     disc = get(data, "discrete")
-    rate = float(get(disc, "sample_rate_hz", "discrete."))
-    dt = float(get(disc, "dt", "discrete."))
+    rate = number(disc, "sample_rate_hz", "discrete.")
+    dt = number(disc, "dt", "discrete.")
     if get(disc, "method", "discrete.") != "tustin" or not math.isclose(dt, 1.0 / rate, rel_tol=1e-12):
         raise InvalidInput(f"{path}: discrete must be Tustin with dt = 1/sample_rate_hz")
     Kd = ct.ss(*mats("discrete"), dt, **names)
@@ -262,6 +298,4 @@ def controller_from_dict(data, path="controller data") -> Controller:
         if not np.allclose(stored, ref, rtol=1e-8, atol=1e-10 * max(1.0, np.abs(ref).max(initial=0))):
             raise InvalidInput(f"{path}: discrete.{key} is not the Tustin discretisation of "
                                "continuous (file edited by hand?)")
-    return Controller(K, Kd, rate, {s["name"]: str(s.get("unit", "")) for s in data["inputs"]},
-                      {s["name"]: str(s.get("unit", "")) for s in data["outputs"]},
-                      dict(get(data, "provenance")))
+    return Controller(K, Kd, rate, input_units, output_units, dict(provenance))

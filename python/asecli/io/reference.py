@@ -20,10 +20,10 @@ computation. No reference values are shipped with asecli.
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 
 from ..errors import InvalidInput
+from .checks import is_finite_number
 
 __all__ = ["load_reference", "compare", "SECTIONS"]
 
@@ -42,8 +42,8 @@ def load_reference(path) -> dict:
     path = Path(path)
     if not path.is_file():
         _fail(path, "no such reference file")
-    text = path.read_text()
     try:
+        text = path.read_text()
         if path.suffix.lower() == ".json":
             raw = json.loads(text)
         else:
@@ -75,7 +75,7 @@ def load_reference(path) -> dict:
 
 
 def _tolerance(path, where, v):
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
+    if not is_finite_number(v) or v < 0:
         _fail(path, f"{where} = {v!r}: must be a finite number >= 0")
     return float(v)
 
@@ -93,7 +93,7 @@ def _entry(path, where, key, v, default) -> dict:
         _fail(path, f"{where}: give either 'tolerance' (relative) or 'absolute', not both")
     value = spec["value"]
     if not isinstance(value, (bool, str)):
-        if not isinstance(value, (int, float)) or not math.isfinite(value):
+        if not is_finite_number(value):
             _fail(path, f"{where}: value {value!r} must be a finite number, a boolean or a string")
         value = float(value)
     entry = {"value": value, "source": spec.get("source")}

@@ -12,7 +12,8 @@ import numpy as np
 from .abscissa import spectral_abscissa
 from .freqresp import freqresp
 
-__all__ = ["MISSED_PEAK", "frequency_grid", "sigma_max_sweep", "hinf_norm", "h2_norm"]
+__all__ = ["MISSED_PEAK", "frequency_grid", "sigma_max_sweep", "linf_norm", "hinf_norm",
+           "h2_norm"]
 
 # AB13DD has been seen to miss a peak by 1e-5 (case 1's reduced loop, depending on the
 # BLAS's threading); the σ̄ sweep's own rounding error on a badly scaled realisation is
@@ -53,12 +54,29 @@ def sigma_max_sweep(sys, *, points=2000):
     return (d, np.inf) if d > peak else (peak, w_peak)
 
 
-def hinf_norm(sys) -> float:
-    """H∞ norm of a stable system: SLICOT's AB13DD (python-control), checked against the
-    refined σ̄ sweep (a lower bound), whose value is taken when AB13DD missed a peak."""
-    import control as ct
+def linf_norm(sys, tol: float = 1e-10) -> tuple:
+    """(peak gain, peak frequency [rad/s]) of a continuous-time state space by SLICOT
+    AB13DD in the time-limited worker (:mod:`asecli.lti.bounded`), as
+    :func:`control.norm` (``"inf"``) and :func:`control.linfnorm` compute it: infinite
+    with a pole on the imaginary axis, the largest singular value of D without states."""
+    from .bounded import slicot
 
-    slicot = float(ct.norm(sys, "inf", print_warning=False))
+    A, B, C, D = (np.asarray(M, dtype=float) for M in (sys.A, sys.B, sys.C, sys.D))
+    n, m, p = A.shape[0], B.shape[1], C.shape[0]
+    if n == 0:
+        return (float(np.linalg.svd(D, compute_uv=False)[0]) if D.size else 0.0), 0.0
+    if np.any(np.isclose(np.linalg.eigvals(A).astype(complex).real, 0.0)):
+        return np.inf, np.nan
+    jobd = "Z" if not np.any(D) else "D"
+    gpeak, fpeak = slicot("ab13dd", "C", "I", "S", jobd, n, m, p, A, np.eye(n), B, C, D, tol,
+                          what=f"H∞ norm of {n} states")
+    return float(gpeak), float(fpeak)
+
+
+def hinf_norm(sys) -> float:
+    """H∞ norm of a stable system: SLICOT's AB13DD (:func:`linf_norm`), checked against
+    the refined σ̄ sweep (a lower bound), whose value is taken when AB13DD missed a peak."""
+    slicot = linf_norm(sys)[0]
     sweep = sigma_max_sweep(sys)[0]
     return sweep if sweep > slicot * (1 + MISSED_PEAK) else slicot
 

@@ -29,7 +29,7 @@ import numpy as np
 from ..errors import InvalidInput, NumericalError
 from ..synthesis.riccati import closed_loop
 from .abscissa import spectral_abscissa
-from .norms import hinf_norm
+from .norms import hinf_norm, linf_norm
 
 __all__ = ["METHODS", "HsvTable", "ReductionRow", "ReductionStudy", "split_stable",
            "hankel_singular_values", "reduce", "reduction_study", "diagonally_balanced"]
@@ -149,8 +149,9 @@ def split_stable(sys, *, margin=None):
 def _ab09ad(A, B, C, nr):
     """Square-root balanced truncation to order ≤ nr (≤ the minimal order);
     (Ar, Br, Cr, hsv). With nr = n the result is a balanced minimal realisation."""
-    import slycot
     from slycot.exceptions import SlycotResultWarning
+
+    from .bounded import slicot
 
     n, m, p = A.shape[0], B.shape[1], C.shape[0]
     if n == 0:
@@ -158,7 +159,8 @@ def _ab09ad(A, B, C, nr):
     with warnings.catch_warnings():
         # "nr above the minimal order": the order actually returned is used below
         warnings.simplefilter("ignore", SlycotResultWarning)
-        nr, Ar, Br, Cr, hsv = slycot.ab09ad("C", "B", "N", n, m, p, A, B, C, nr=nr)
+        nr, Ar, Br, Cr, hsv = slicot("ab09ad", "C", "B", "N", n, m, p, A, B, C, nr=nr,
+                                     what=f"balanced truncation of {n} states")
     return Ar[:nr, :nr], Br[:nr], Cr[:, :nr], hsv
 
 
@@ -279,8 +281,6 @@ def reduction_study(P, K, nmeas, ncon, *, orders=None, methods=METHODS,
     generalised plant ``P``: closed-loop stability, weighted H∞ norm, ‖K - Kr‖∞ and
     the fastest remaining pole (fast weight poles must go before a 2500 Hz Tustin
     discretisation)."""
-    import control as ct
-
     def loop_norm(Kr):
         cl = closed_loop(P, Kr, nmeas, ncon)
         if spectral_abscissa(cl.A) >= 0:
@@ -300,7 +300,7 @@ def reduction_study(P, K, nmeas, ncon, *, orders=None, methods=METHODS,
             Kr = diagonally_balanced(reduce(K, order, method, margin=margin))
             wn, _, poles = Kr.damp() if Kr.nstates else (np.zeros(0),) * 3
             cl_stable, norm = loop_norm(Kr)
-            error = float(ct.norm(K - Kr, "inf", print_warning=False))
+            error = linf_norm(K - Kr)[0]
             rows.append(ReductionRow(method, Kr.nstates, bool(np.all(poles.real < 0)),
                                      cl_stable, norm, error,
                                      float(np.max(wn, initial=0.0) / (2 * np.pi))))

@@ -67,7 +67,11 @@ def _design_lines(d: dict) -> list:
                                f"{d['gamma_bracket'][1]:.6g}] (DC floor {fmt(d['gamma_floor'], '.6g')})",
                "h2": lambda: f"‖T‖₂ = {d['h2_norm']:.6g} (AB13BD {fmt(d['h2_norm_ab13bd'], '.6g')})",
                "mu": lambda: f"μ peak = {fmt(d['mu_peak'], '.5g')} after "
-                             f"{len(d['iterations']) - 1} D-K steps ({d['stop_reason']})"}[d["type"]]()
+                             f"{len(d['iterations']) - 1} D-K steps ({d['stop_reason']})",
+               "mixed": lambda: f"γ∞ = {fmt(d['gamma_inf'], '.6g')} (LMI bound "
+                                f"{fmt(d['gamma_bound'], '.6g')}), ‖T₂‖₂ = "
+                                f"{fmt(d['h2_norm'], '.6g')} (LMI bound "
+                                f"{fmt(d['h2_bound'], '.6g')}; docs/mixed.md)"}[d["type"]]()
     lines = ["## Synthesis and reduction", "",
              f"{d['method']}-method, {d['type']} synthesis on a {d['plant_states']}-state plant: "
              f"{measure}. Full controller {d['controller_states']} states, reduced "

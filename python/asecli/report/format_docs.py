@@ -43,7 +43,8 @@ def model_format() -> str:
            "accepted: an unknown key is refused with the declared key it is closest to "
            "(`unknown key 'k_alhpa' in [structure] (did you mean 'k_alpha'?)`), a key of "
            "another table with the table it belongs in (`key 'k_alpha' belongs in "
-           "[structure], not [flight]`). Physical checks (mass matrix positive definite, "
+           "[structure], not [flight]`). Physical checks (mass matrix positive definite and not "
+           "nearly singular, "
            "`plunge_mass >= mass`, altitude inside the ISA table) run before any "
            "computation; every refusal names the file, the key, the value and the allowed "
            "range (exit 2 on the command line).", "", "## Tables", ""]

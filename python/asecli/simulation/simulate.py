@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 import time
 from pathlib import Path
 from typing import Optional, Sequence
@@ -326,6 +327,14 @@ def _finite(name, v, *, lo=None, positive=False):
     return float(v)
 
 
+def _integer(name, v, lo, hi):
+    """``v`` checked to be an integer in [lo, hi]: the range of the engine's field, which
+    refuses a larger Python int with a TypeError of its own."""
+    if isinstance(v, bool) or not isinstance(v, numbers.Integral) or not lo <= v <= hi:
+        raise InvalidInput(f"{name} = {v!r}: must be an integer in [{lo}, {hi}]")
+    return int(v)
+
+
 def record_bytes(t_end: float, output_rate: float) -> float:
     """Memory [bytes] of the recorded history of a run of ``t_end`` [s] sampled at
     ``output_rate`` [Hz]: every engine column, 8 B a value, held twice (the engine's
@@ -365,9 +374,29 @@ def _base_options(loop, integrator, speed, q, t_end, output_rate, freeplay_deg, 
     o.freeplay.restitution = _finite("restitution", restitution)
     o.cvode.rtol = _finite("rtol", rtol, positive=True)
     o.cvode.atol = _finite("atol", atol, positive=True)
-    o.cvode.max_steps = int(max_steps)
+    o.cvode.max_steps = _integer("max_steps", max_steps, 1, 2**63 - 1)  # a C long
     o.cvode.max_step = _finite("max_step [s]", max_step, lo=0.0)
     return o
+
+
+def _stops(o, fin_stop_deg, shaft_stop_deg, stiffness, restitution, settings):
+    """Travel stops on the fin pitch and the output shaft (docs/simulation.md: Travel
+    stops): limits in degrees (inf = none), one stiffness [N m/rad] (0 = 100 k_α) and
+    coefficient of restitution for both; recorded in ``settings`` when any is on."""
+    for stop, name, deg in ((o.stops.fin, "fin stop", fin_stop_deg),
+                            (o.stops.shaft, "shaft stop", shaft_stop_deg)):
+        deg = float(deg)
+        if math.isnan(deg) or not deg > 0:
+            raise InvalidInput(f"{name} {deg} deg: must be > 0 (inf = no stop)")
+        stop.limit = math.radians(deg)
+        stop.stiffness = _finite("stop stiffness [N m/rad]", stiffness, lo=0.0)
+        stop.restitution = _finite("stop restitution", restitution)
+    if o.stops.fin.enabled or o.stops.shaft.enabled:
+        settings.update({"fin_stop_deg": o.stops.fin.enabled and float(fin_stop_deg) or None,
+                         "shaft_stop_deg": o.stops.shaft.enabled and float(shaft_stop_deg)
+                         or None,
+                         "stop_stiffness_Nm_per_rad": float(stiffness),
+                         "stop_restitution": float(restitution)})
 
 
 def _pulse(moment, ms, start, force):
@@ -379,26 +408,100 @@ def _pulse(moment, ms, start, force):
                         _finite("pulse duration [ms]", ms, positive=True) * 1e-3, force, moment)]
 
 
+SCHEDULE_UPDATE_S = 0.01  # [s] set_flight interval of a flight schedule (FlightSchedule)
+
+
+def read_schedule(path) -> "_core.FlightSchedule":
+    """A flight schedule from a CSV file with a header row: columns ``t`` [s] (strictly
+    increasing), ``speed`` [m/s] (> 0), ``density`` [kg/m^3] (>= 0) or ``altitude`` [m]
+    (ISA density), and ``mach`` (optional; empty cells = not applicable). Raises
+    InvalidInput naming the file, row and column of the first bad value."""
+    import csv
+
+    path = str(path)
+    try:
+        with open(path, newline="") as f:
+            rows = list(csv.reader(f))
+    except OSError as e:
+        raise InvalidInput(f"schedule {path}: cannot read ({e.strerror})") from None
+    if not rows:
+        raise InvalidInput(f"schedule {path}: empty file (header t,speed,density|altitude[,mach])")
+    head = [h.strip().lower() for h in rows[0]]
+    dens = "density" if "density" in head else "altitude" if "altitude" in head else None
+    missing = [c for c in ("t", "speed") if c not in head] + ([] if dens else ["density or altitude"])
+    if missing:
+        raise InvalidInput(f"schedule {path}: header {','.join(head)} lacks {', '.join(missing)}"
+                           " (columns t [s], speed [m/s], density [kg/m^3] or altitude [m], mach)")
+    cols = {c: head.index(c) for c in ("t", "speed", dens, "mach") if c in head}
+    data = {c: [] for c in cols}
+    for n, row in enumerate(rows[1:], start=2):
+        if not any(x.strip() for x in row):
+            continue
+        for c, j in cols.items():
+            cell = row[j].strip() if j < len(row) else ""
+            if c == "mach" and cell == "":
+                data[c].append(math.nan)
+                continue
+            try:
+                v = float(cell)
+            except ValueError:
+                raise InvalidInput(f"schedule {path} line {n}: {c} {cell!r} is not a number") from None
+            if not math.isfinite(v):
+                raise InvalidInput(f"schedule {path} line {n}: {c} = {cell} must be finite")
+            data[c].append(v)
+    if not data["t"]:
+        raise InvalidInput(f"schedule {path}: no data rows")
+    t = data["t"]
+    for n in range(1, len(t)):
+        if not t[n] > t[n - 1]:
+            raise InvalidInput(f"schedule {path} line {n + 2}: t = {t[n]:g} s must be greater "
+                               f"than the previous {t[n - 1]:g} s")
+    fs = _core.FlightSchedule()
+    fs.t = t
+    fs.speed = data["speed"]
+    fs.density = data["density"] if dens == "density" else [
+        _core.isa(_finite(f"schedule {path}: altitude [m]", h)).density for h in data["altitude"]]
+    if "mach" in data:
+        fs.mach = data["mach"]
+    fs.update_interval = SCHEDULE_UPDATE_S
+    try:
+        _core.SimOptions.validate(_with_schedule(fs))
+    except InvalidInput as e:
+        raise InvalidInput(f"schedule {path}: {e}") from None
+    return fs
+
+
+def _with_schedule(fs):
+    o = _core.SimOptions()
+    o.schedule = fs
+    return o
+
+
+def _schedule(schedule):
+    """A FlightSchedule from a path (read_schedule) or a FlightSchedule (None: none)."""
+    if schedule is None or isinstance(schedule, _core.FlightSchedule):
+        return schedule
+    return read_schedule(schedule)
+
+
 def _model(model):
     from ..engine.model import Model, load_model
 
     return model if isinstance(model, Model) else load_model(model)
 
 
-_MAP = {"theta_cmd": "command", "u": "current"}
-
-
 def engine_controller(controller, *, discrete=True) -> "_core.Controller":
     """The engine's controller of a :class:`~asecli.io.controller.Controller`: the Tustin
     discrete one at its sample rate (``discrete``) or the continuous one; signals mapped
-    theta_cmd → command, alpha_meas → alpha_meas (the encoder), u → current."""
+    theta_cmd → command, alpha_meas → alpha_meas (the encoder), u → current (the engine's
+    ``engine_signal_name``, which its C++ controller-file reader uses too)."""
     from ..closedloop.analysis import check_signals
     from ..lti.convert import to_engine_controller
 
     check_signals(controller)
     K = controller.discrete if discrete else controller.continuous
-    return to_engine_controller(K, inputs=[_MAP.get(s, s) for s in K.input_labels],
-                                outputs=[_MAP.get(s, s) for s in K.output_labels])
+    return to_engine_controller(K, inputs=[_core.engine_signal_name(s) for s in K.input_labels],
+                                outputs=[_core.engine_signal_name(s) for s in K.output_labels])
 
 
 def _run(engine, build, name, loop, freeplay_deg, settings, *, fraction, sensitivity,
@@ -473,15 +576,23 @@ def simulate_model(model, q: Optional[float] = None, freeplay_deg: float = 0.0,
                    output_rate: float = SAMPLE_RATE_HZ, restitution: float = 1.0,
                    rtol: float = 1e-8, atol: float = 1e-10, max_steps: int = 100000,
                    max_step: float = 0.0, x0=None, sensitivity="auto",
-                   lco_fraction: float = 0.25) -> SimulationResult:
+                   lco_fraction: float = 0.25, schedule=None,
+                   fin_stop_deg: float = math.inf, stop_stiffness: float = 0.0,
+                   stop_restitution: float = 1.0) -> SimulationResult:
     """Open-loop AE run (shaft grounded, θ = 0; the freeplay acts on α) at dynamic
     pressure ``q`` [Pa] at the flight point's airspeed (``speed`` overrides it; default q:
     the flight point's), freeplay half-width ``freeplay_deg`` (0 = linear spring), a
     rectangular pitch-moment pulse ``pulse_moment`` [N m] of ``pulse_ms`` [ms].
     ``sensitivity``: "auto" reruns with the pulse × 1.01 when the run neither settles to
     an LCO nor decays nor grows; True always, False never. A numerical failure returns a
-    partial result (``completed`` False); bad input raises InvalidInput."""
+    partial result (``completed`` False); bad input raises InvalidInput. ``schedule``: a
+    flight-condition CSV (:func:`read_schedule`) or a ``_core.FlightSchedule``, applied
+    from t = 0 (docs/simulation.md: Time-varying flight condition). ``fin_stop_deg``:
+    a travel stop at ±that pitch (stiffness ``stop_stiffness`` [N m/rad], 0 = 100 k_α;
+    ``stop_restitution``; docs/simulation.md: Travel stops)."""
     m = _model(model)
+    stop_settings = {}
+    sched = _schedule(schedule)
     cond = m.flight()
     U = cond.speed if speed is None else speed
     qq = cond.q if q is None else q
@@ -491,13 +602,17 @@ def simulate_model(model, q: Optional[float] = None, freeplay_deg: float = 0.0,
         o.pulses = _pulse(scale * pulse_moment, pulse_ms, pulse_start, scale * pulse_force)
         if x0 is not None:
             o.x0 = np.asarray(x0, float)
+        if sched is not None:
+            o.schedule = sched
+        _stops(o, fin_stop_deg, math.inf, stop_stiffness, stop_restitution, stop_settings)
         o.validate()
         return o
 
     build(1.0)
     settings = {"pulse_moment_Nm": float(pulse_moment), "pulse_force_N": float(pulse_force),
                 "pulse_ms": float(pulse_ms), "pulse_start_s": float(pulse_start),
-                "restitution": float(restitution), "rtol": float(rtol), "atol": float(atol)}
+                "restitution": float(restitution), "rtol": float(rtol), "atol": float(atol),
+                **stop_settings}
     return _run(m.engine, build, m.name, "aeroelastic", freeplay_deg, settings,
                 fraction=_finite("lco fraction", lco_fraction, positive=True),
                 sensitivity=sensitivity)
@@ -540,14 +655,21 @@ def simulate_loop(model, controller, speed: float, q: float, *, label=None,
                   integrator: str = "cvode", output_rate: float = SAMPLE_RATE_HZ,
                   restitution: float = 1.0, rtol: float = 1e-8, atol: float = 1e-10,
                   max_steps: int = 100000, max_step: float = 0.0, sensitivity="auto",
-                  bandwidth: bool = True, lco_fraction: float = 0.25) -> SimulationResult:
+                  bandwidth: bool = True, lco_fraction: float = 0.25,
+                  schedule=None, fin_stop_deg: float = math.inf,
+                  shaft_stop_deg: float = math.inf, stop_stiffness: float = 0.0,
+                  stop_restitution: float = 1.0) -> SimulationResult:
     """The closed loop of :func:`simulate_case` on the plant ``model`` (a Model or a
     model file with an [actuator] table) at airspeed ``speed`` [m/s] and dynamic
     pressure ``q`` [Pa], e.g. a case's plant with dispersed parameters; ``label`` names
-    the case in the settings."""
+    the case in the settings. Travel stops at ±``fin_stop_deg`` of pitch and
+    ±``shaft_stop_deg`` of output shaft angle (inf = none; ``stop_stiffness`` [N m/rad],
+    0 = 100 k_α; ``stop_restitution``; docs/simulation.md: Travel stops)."""
     model = _model(model)
+    stop_settings = {}
     K = _controller_obj(controller)
     U, qq = speed, q
+    sched = _schedule(schedule)
     Ke = engine_controller(K, discrete=discrete)
     if command not in ("step", "pulse", "sine", "none"):
         raise InvalidInput(f"command {command!r}: must be step, pulse, sine or none")
@@ -561,9 +683,7 @@ def simulate_loop(model, controller, speed: float, q: float, *, label=None,
         o.saturate = bool(saturate)
         o.sensor.quantise = bool(quantise)
         o.sensor.noise_lsb = _finite("noise [LSB]", noise_lsb, lo=0.0)
-        if not (isinstance(seed, int) and seed >= 0):
-            raise InvalidInput(f"seed = {seed!r}: must be an integer >= 0")
-        o.sensor.seed = seed
+        o.sensor.seed = _integer("seed", seed, 0, 2**64 - 1)  # a std::uint64_t
         o.limiter.max_amplitude = math.radians(max_command_deg)  # (inf stays inf)
         o.limiter.max_rate = math.radians(max_rate_deg_s)
         kinds = _core.CommandSignal.Kind
@@ -581,6 +701,10 @@ def simulate_loop(model, controller, speed: float, q: float, *, label=None,
                 cmd.frequency = _finite("command frequency [Hz]", command_hz, positive=True)
         o.command = cmd
         o.pulses = _pulse(scale * pulse_moment, pulse_ms, pulse_start, scale * pulse_force)
+        if sched is not None:
+            o.schedule = sched
+        _stops(o, fin_stop_deg, shaft_stop_deg, stop_stiffness, stop_restitution,
+               stop_settings)
         o.validate()
         return o
 
@@ -599,7 +723,8 @@ def simulate_loop(model, controller, speed: float, q: float, *, label=None,
                 "command_start_s": float(command_start), "quantise": bool(quantise),
                 "noise_lsb": float(noise_lsb), "seed": seed, "saturate": bool(saturate),
                 "pulse_moment_Nm": float(pulse_moment), "pulse_ms": float(pulse_ms),
-                "restitution": float(restitution), "rtol": float(rtol), "atol": float(atol)}
+                "restitution": float(restitution), "rtol": float(rtol), "atol": float(atol),
+                **stop_settings}
     step = (amp, float(command_start)) if command == "step" else None
     return _run(model.engine, build, model.name, "closed_loop", freeplay_deg, settings,
                 fraction=_finite("lco fraction", lco_fraction, positive=True),

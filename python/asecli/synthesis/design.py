@@ -23,10 +23,11 @@ from ..synthesis.plant import GeneralisedPlant
 from ..lti.reduction import ReductionStudy, diagonally_balanced, reduce, reduction_study
 from ..lti.abscissa import spectral_abscissa
 from ..lti.norms import h2_norm, hinf_norm
+from ..synthesis.mixed import MixedResult, mixed_synthesis
 from ..synthesis.riccati import (HinfResult, NormTable, closed_loop, h2_synthesis,
                                  hinf_synthesis, io_norm_table)
 
-__all__ = ["Design", "design_controller", "loop_measures", "d11", "reduced_path", "INPUT_UNITS", "OUTPUT_UNITS"]
+__all__ = ["Design", "design_controller", "loop_measures", "mixed_channels", "d11", "reduced_path", "INPUT_UNITS", "OUTPUT_UNITS"]
 
 # Units of the controller's signals (the generalised plant's y and u).
 INPUT_UNITS = {"theta_cmd": "rad", "alpha_meas": "rad"}
@@ -55,6 +56,8 @@ class Design:
     def kind(self) -> str:
         if isinstance(self.result, HinfResult):
             return "hinf"
+        if isinstance(self.result, MixedResult):
+            return "mixed"
         from ..synthesis.dk import DKResult
 
         return "mu" if isinstance(self.result, DKResult) else "h2"
@@ -83,8 +86,12 @@ class Design:
                "time_s": self.time_s}
         if isinstance(r, HinfResult):
             out.update(gamma=r.gamma, gamma_bracket=list(r.bracket), gamma_floor=r.floor.value,
-                       closed_loop_hinf_norm=r.check.norm, stop_reason=r.stop_reason,
+                       closed_loop_hinf_norm=r.check.norm,
+                       gamma_inf=max(r.check.norm, r.check.sweep_peak),  # as mixed designs
+                       stop_reason=r.stop_reason,
                        sb10ad_calls=len(r.iterations), retried=r.retried)
+        elif self.kind == "mixed":
+            out.update(r.to_dict())
         elif self.kind == "mu":
             # weighted_norm_reduced is the reduced loop's μ upper bound (synthesis structure)
             out.update(mu_peak=_finite(r.mu_peak), mu_lower=_finite(r.mu_lower),
@@ -157,6 +164,12 @@ def design_controller(case: Case, *, timeout: float = 300.0, progress=None) -> D
 
         result = dk_synthesis(plant, timeout=timeout, progress=say)
         say(result.summary())
+    elif case.synthesis == "mixed":
+        result = mixed_synthesis(plant.P, plant.n_meas, plant.n_ctrl, timeout=timeout,
+                                 **mixed_channels(plant, case.mixed),
+                                 hinf_bound=case.mixed["hinf_bound"],
+                                 h2_weight=case.mixed["h2_weight"])
+        say(result.summary())
     elif case.synthesis == "hinf":
         result = hinf_synthesis(plant.P, plant.n_meas, plant.n_ctrl, timeout=timeout,
                                 backoff=case.gamma_backoff)
@@ -197,6 +210,18 @@ def design_controller(case: Case, *, timeout: float = 300.0, progress=None) -> D
         "closed_loop_stable": stable, "weighted_norm": _finite(norm)}}, **kw)
     return Design(case, plant, result, norms, study, full, reduced, norm, hinf, stable,
                   time.perf_counter() - t0)
+
+
+def mixed_channels(plant: GeneralisedPlant, settings: dict) -> dict:
+    """``hinf_channel`` / ``h2_channel`` arguments of :func:`mixed_synthesis` from a case's
+    channel-name lists: each the union of the named channels' inputs and outputs, in
+    the plant's channel order (None for an empty list)."""
+    out = {}
+    for key, arg in (("hinf_channels", "hinf_channel"), ("h2_channels", "h2_channel")):
+        chosen = [c for c in plant.channels if c.name in settings[key]]
+        out[arg] = (tuple(s for c in chosen for s in c.inputs),
+                    tuple(s for c in chosen for s in c.outputs)) if chosen else None
+    return out
 
 
 def _weight_record(w) -> dict:

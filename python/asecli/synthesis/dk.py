@@ -250,12 +250,15 @@ def _roots_to_x(k, zeros, poles, n):
 def _sb10yd(omega, mag, n):
     """SLICOT SB10YD fit (flag = 1: stable, minimum phase) of the data with its
     minimum phase; (A, B, C, D) or None if SLICOT fails or returns another order."""
-    import slycot
+    from ..errors import NumericalError
+    from ..lti.bounded import slicot
 
     G = mag * np.exp(1j * _min_phase(omega, mag))
     try:
-        nr, A, B, C, D = slycot.sb10yd(0, 1, omega.size, G.real.copy(), G.imag.copy(),
-                                       omega.copy(), n, 0.0)
+        nr, A, B, C, D = slicot("sb10yd", 0, 1, omega.size, G.real.copy(), G.imag.copy(),
+                                omega.copy(), n, 0.0, what=f"D-scale fit of order {n}")
+    except NumericalError:
+        raise   # out of time or a dead worker: not a fit to fall back from
     except Exception:   # noqa: BLE001 (SlycotArithmeticError, ValueError): fall back
         return None
     if nr != n:
@@ -596,7 +599,7 @@ def ab13md_upper(M, S: "_mu.BlockStructure") -> float:
     """SLICOT AB13MD's upper bound of μ(M) for a structure of complex scalars, square
     full blocks and real 1×1 scalars; non-square full blocks are padded square with
     zero rows/columns of ``M`` (which leaves μ unchanged)."""
-    import slycot
+    from ..lti.bounded import slicot
 
     rows, cols = [], []          # index lists into the padded matrix
     nblock, itype = [], []
@@ -618,7 +621,8 @@ def ab13md_upper(M, S: "_mu.BlockStructure") -> float:
             Z[r0:r0 + blk.shape[0], c0:c0 + blk.shape[1]] = blk
             c0 += m
         r0 += n
-    bound, *_ = slycot.ab13md(Z, np.array(nblock), np.array(itype))
+    bound, *_ = slicot("ab13md", Z, np.array(nblock), np.array(itype),
+                       what=f"μ upper bound, {N}×{N}")
     return float(bound)
 
 

@@ -28,7 +28,7 @@ from ..errors import InvalidInput, NumericalError
 from ..engine.model import Model
 from ..lti.convert import to_control
 
-__all__ = ["METHODS", "WIRING", "Channel", "GeneralisedPlant", "generalised_plant",
+__all__ = ["METHODS", "WIRING", "CHANNEL_NAMES", "Channel", "GeneralisedPlant", "generalised_plant",
            "required_weights", "ZqPeak", "max_z_q", "Z_Q_MARGIN"]
 
 METHODS = ("q", "g", "gq", "gk")
@@ -67,6 +67,12 @@ _METHOD_WEIGHTS = {
     "gk": ("W_c1", "W_c2", "W_k1", "W_k2"),
 }
 _PERFORMANCE = (("d_F", "d_M", "d_n", "d_cmd"), ("e_per", "e_act"))
+# Names of the channels (GeneralisedPlant.channels) of each method's plant, in order:
+# what a mixed design's hinf_channels / h2_channels name (docs/mixed.md).
+CHANNEL_NAMES = {"q": ("dq", "sensor", "performance"),
+                 "g": ("damping", "sensor", "performance"),
+                 "gq": ("damping", "sensor", "performance"),
+                 "gk": ("damping", "stiffness", "sensor", "performance")}
 
 
 @dataclasses.dataclass(frozen=True)

@@ -6,8 +6,9 @@ controls ``u``, the last ``nmeas`` outputs the measurements ``y``; the remaining
 inputs are the exogenous signals ``w``, the remaining outputs the performance
 signals ``z``. Controllers close the loop with positive feedback, ``u = K y``.
 
-The SLICOT routines (SB10AD, SB10HD) run in a worker process: a Fortran call cannot
-be interrupted inside the Python interpreter, and SB10AD's own γ-iteration (JOB = 2,
+The SLICOT routines (SB10AD, SB10HD) run in the time-limited worker process of
+:mod:`asecli.lti.bounded`: a Fortran call cannot be interrupted inside the Python
+interpreter, and SB10AD's own γ-iteration (JOB = 2,
 3; what :func:`control.hinfsyn` uses, from γ = 1e100) never ends on plants without a
 stabilising controller: its scan steps γ down by 0.1 from the last stable γ. The
 γ-iteration is therefore ours: bisection with SB10AD's suboptimal mode (JOB = 4) as
@@ -16,7 +17,7 @@ leaves the bracket and any controller found so far. SB10AD in slycot 0.7 reports
 every failure, including violated rank conditions, as INFO = 12 ("no stabilising
 controller"), so the conditions are checked here beforehand to say which one fails. Every returned controller is checked independently of
 SLICOT's own closed loop: the loop is rebuilt here, its stability is checked and
-its norm recomputed (ab13dd through :func:`control.norm` and a dense σ̄ sweep for
+its norm recomputed (AB13DD, :func:`~asecli.lti.norms.linf_norm`, and a dense σ̄ sweep for
 H∞, the Lyapunov Gramian and ab13bd for H2).
 
 ``control`` is imported inside the functions that need it: the worker process
@@ -25,14 +26,6 @@ imports this module, and ``import control`` alone costs seconds.
 from __future__ import annotations
 
 import dataclasses
-import json
-import os
-import pickle
-import queue
-import subprocess
-import sys
-import tempfile
-import threading
 import time
 
 import numpy as np
@@ -40,7 +33,7 @@ import numpy as np
 from ..errors import InvalidInput, NumericalError
 from ..lti.abscissa import spectral_abscissa
 from ..lti.freqresp import freqresp
-from ..lti.norms import frequency_grid, h2_norm, sigma_max_sweep
+from ..lti.norms import frequency_grid, h2_norm, linf_norm, sigma_max_sweep
 
 __all__ = [
     "GammaStep", "GammaFloor", "HinfCheck", "HinfResult", "H2Result", "NormTable",
@@ -128,7 +121,7 @@ class HinfCheck:
 
     stable: bool
     spectral_abscissa: float
-    norm: float              # control.norm(cl, 'inf') (SLICOT AB13DD)
+    norm: float              # SLICOT AB13DD (linf_norm)
     sweep_peak: float        # max σ̄ on a dense grid, refined at the peak
     sweep_omega: float       # rad/s
     gamma: float
@@ -429,13 +422,11 @@ def closed_loop(P, K, nmeas, ncon):
 
 def check_hinf(cl, gamma, *, rtol=1e-6) -> HinfCheck:
     """Stability and H∞ norm of a closed loop, by AB13DD and by a σ̄ sweep."""
-    import control as ct
-
     abscissa = spectral_abscissa(cl.A)
     stable = abscissa < 0
     if not stable:
         return HinfCheck(False, abscissa, np.inf, np.inf, np.nan, gamma, rtol)
-    norm = float(ct.norm(cl, "inf", print_warning=False))
+    norm = linf_norm(cl)[0]
     peak, w = sigma_max_sweep(cl)
     return HinfCheck(True, abscissa, norm, peak, w, gamma, rtol)
 
@@ -642,87 +633,20 @@ def io_norm_table(cl) -> NormTable:
         for j in range(cl.ninputs):
             sub = ct.ss(cl.A, cl.B[:, [j]], cl.C[[i]], cl.D[[i]][:, [j]])
             if np.any(sub.D) or (np.any(sub.B) and np.any(sub.C)):
-                gpeak, fpeak = ct.linfnorm(sub)
+                gpeak, fpeak = linf_norm(sub)
                 values[i, j], omega[i, j] = gpeak, fpeak
     return NormTable(tuple(cl.input_labels), tuple(cl.output_labels), values, omega)
 
 
 # ------------------------------------------------------------------- worker process
-
-_BOOT = ("import json, sys; sys.path[:] = json.loads(sys.argv[1]); "
-         "from asecli.synthesis.riccati import _serve; _serve(int(sys.argv[2]))")
-
+# SB10AD and SB10HD run in the time-limited SLICOT worker (asecli.lti.bounded); these
+# functions are what it calls.
 
 def _run_worker(request, timeout):
-    """Run one request in a fresh interpreter; returns (messages, status, detail) with
-    status ``"done"`` (final message received), ``"timeout"`` (worker killed) or
-    ``"crashed"``. The request goes in through a file so that a worker stuck before
-    reading it cannot block us; messages come back one pickle at a time, read by a
-    thread so that the wait here can time out."""
-    with tempfile.TemporaryFile() as req, tempfile.TemporaryFile() as err:
-        pickle.dump(request, req)
-        req.seek(0)
-        proc = subprocess.Popen([sys.executable, "-c", _BOOT, json.dumps(sys.path),
-                                 str(os.getpid())], stdin=req, stdout=subprocess.PIPE, stderr=err)
-        inbox = queue.Queue()
-        reader = threading.Thread(target=_read_messages, args=(proc.stdout, inbox), daemon=True)
-        reader.start()
-        deadline = time.monotonic() + timeout
-        messages, status = [], "crashed"
-        try:
-            while True:
-                try:
-                    msg = inbox.get(timeout=max(deadline - time.monotonic(), 0.0))
-                except queue.Empty:
-                    status = "timeout"
-                    break
-                if msg is None:
-                    break
-                messages.append(msg)
-                if msg[0] in ("done", "fatal", "h2"):
-                    status = "done"
-                    break
-        finally:
-            if proc.poll() is None:
-                proc.kill()
-            proc.wait()
-            reader.join()
-            proc.stdout.close()
-        err.seek(0)
-        tail = err.read().decode(errors="replace").strip().splitlines()[-5:]
-        detail = f"exit code {proc.returncode}" + (": " + " | ".join(tail) if tail else "")
-    return messages, status, detail
+    from ..lti import bounded
 
-
-def _read_messages(stream, inbox):
-    try:
-        while True:
-            inbox.put(pickle.load(stream))
-    except (EOFError, pickle.UnpicklingError, ValueError, OSError):
-        inbox.put(None)
-
-
-def _serve(parent_pid):
-    """Worker entry point: one request from stdin, messages to stdout."""
-    if sys.platform.startswith("linux"):
-        import ctypes
-        import signal
-
-        # A worker stuck in Fortran must not outlive a parent that dies without
-        # killing it (PR_SET_PDEATHSIG = 1); the pid test covers a parent already gone.
-        ctypes.CDLL(None).prctl(1, signal.SIGKILL)
-        if os.getppid() != parent_pid:
-            return
-    channel = os.fdopen(os.dup(1), "wb")
-    os.dup2(2, 1)  # anything the Fortran or C layers print must not corrupt the channel
-    request = pickle.load(sys.stdin.buffer)
-
-    def emit(*msg):
-        pickle.dump(msg, channel)
-        channel.flush()
-
-    (_hinf_worker if request["task"] == "hinf" else _h2_worker)(request, emit)
-    channel.close()
+    target = "_hinf_worker" if request["task"] == "hinf" else "_h2_worker"
+    return bounded.run(f"asecli.synthesis.riccati:{target}", request, timeout)
 
 
 class _Fatal(Exception):

@@ -63,6 +63,18 @@ public:
     };
     Signals signals(const Eigen::VectorXd& z, const Eigen::VectorXd& u, int mode) const;
 
+    // Every mode the loop can enter (contact states, saturation of a continuous
+    // controller, travel-stop states), for building them ahead of a run.
+    std::vector<int> reachable_modes() const;
+    // Longest step over which no guard of the mode can turn twice: π/(4ω) for the
+    // stiffest travel stop in contact (ω = √(k_s/J), the guards oscillate at most that
+    // fast); +inf in every other mode.
+    double event_step_limit(int mode) const;
+    // Moment of the travel stops on the fin and torque on the output shaft in this
+    // mode [N m] (0 off the stops).
+    double fin_stop_moment(const Eigen::VectorXd& z, int mode) const;
+    double shaft_stop_torque(const Eigen::VectorXd& z, int mode) const;
+
     // Plant signal (controller input name) as a row over z (exact linear signals only).
     Eigen::RowVectorXd signal_row(const std::string& name) const;
 
@@ -85,6 +97,18 @@ private:
     Eigen::VectorXd bF_, bM_, bcur_, bcorr_;
     double k_ = 0, delta_ = 0, cc_ = 0, kt_ = 1, tp_ = 0, N_ = 1;
     bool cont_ = false, sat_modes_ = false;
+    // A travel stop on the signal y = row z (rate yd z): force k (y ∓ limit) + c ẏ while
+    // on it, applied as −force through col; its contact state is digit (id / unit) % 5.
+    struct StopLaw {
+        bool on = false;
+        Eigen::RowVectorXd y, yd;
+        Eigen::VectorXd col;
+        double limit = 0, k = 0, c = 0, j = 0;  // j: the inertia on the stop
+        int unit = 1;
+        int state(int id) const { return (id / unit) % 5; }
+        double force(const Eigen::VectorXd& xp, int id) const;
+    };
+    StopLaw fin_stop_, shaft_stop_;
     // Continuous controller: current before saturation = iz z + iu u;
     // controller ẋk = Ak xk + Bk_z z + Bk_u u.
     Eigen::RowVectorXd iz_, iu_;

@@ -13,6 +13,7 @@
 //     inputs) with events located inside the step on the exact solution.
 // Units are SI; angles in rad. Nothing here depends on Python.
 #include <Eigen/Dense>
+#include <cstddef>
 #include <cstdint>
 #include <limits>
 #include <map>
@@ -40,6 +41,25 @@ struct Freeplay {
     // Coefficient of restitution ε in (0, 1]; 1 switches the contact damper off
     // (the source's default). c_c = 2 ζ √(k_c J_eff), ζ = −ln ε / √(π² + ln² ε).
     double restitution = 1;
+};
+
+// Mechanical travel stop (docs/simulation.md: Travel stops): a one-sided contact at
+// ±limit on the fin pitch α (Stops::fin) or the output shaft angle θ (Stops::shaft),
+// force k_s (|y| − limit) with the contact damper of the restitution law of Freeplay,
+// located by the same event machinery. A stiff stop (k_s ≫ k_α) lets the angle pass the
+// limit by the contact penetration: static M/k_s under a moment M pressing on it, at most
+// v √(J/k_s) after an impact at rate v (ε = 1; less with damping).
+struct TravelStop {
+    double limit = std::numeric_limits<double>::infinity();  // [rad] > 0; inf = no stop
+    double stiffness = 0;    // k_s [N m/rad] >= 0; 0 = 100 k_α of the model
+    double restitution = 1;  // ε in (0, 1]; 1 = no contact damper
+    bool enabled() const { return limit < std::numeric_limits<double>::infinity(); }
+};
+
+// The fin's stop acts on α against the ground; the shaft's on θ (Loop::Plant and
+// Loop::ClosedLoop only: in Loop::Aeroelastic the shaft is grounded).
+struct Stops {
+    TravelStop fin, shaft;
 };
 
 // Rectangular force/moment pulse on the AE block (LCO initiation).
@@ -83,7 +103,9 @@ struct Controller {
     std::vector<std::string> inputs, outputs;
 };
 
-// Encoder model: uniform noise of ±noise_lsb LSB added to α, then quantisation.
+// Encoder model: uniform noise of ±noise_lsb LSB added to α, then quantisation. In the
+// closed loop it feeds "alpha_meas"; in Loop::Aeroelastic / Loop::Plant it is the "sensor"
+// output, sampled every hold_time (0 = the output interval) and held.
 struct SensorOptions {
     bool quantise = false;
     double noise_lsb = 0;      // noise half-width in LSB (spec: 1); 0 = none
@@ -99,6 +121,31 @@ struct CvodeOptions {
     double atol = 1e-10;      // absolute tolerance on every state
     long max_steps = 100000;  // per output interval
     double max_step = 0;      // [s]; 0 = unlimited
+};
+
+// What the history keeps (Simulator::history, simulate()).
+//   Full: every output sample (the default; grows ~100 B per sample);
+//   EveryNth: output samples 0, n, 2n, ... (grows n times slower);
+//   Ring: the last n output samples and the last n contact events, in fixed storage
+//         allocated at construction (a real-time harness: no allocation in a tick);
+//   None: nothing (stats still count; outputs are read with Simulator::output).
+struct Recording {
+    enum class Kind { None, EveryNth, Ring, Full };
+    Kind kind = Kind::Full;
+    std::size_t n = 1;  // EveryNth: the stride; Ring: the capacity (>= 1)
+};
+
+// Flight condition over time for simulate() (docs/simulation.md: Time-varying flight
+// condition): piecewise linear in t, held beyond the ends; every update_interval the run
+// calls Simulator::set_flight with the schedule's value at the middle of that interval.
+// Empty t = none (the options' speed and q throughout).
+struct FlightSchedule {
+    std::vector<double> t, speed, density;  // [s] strictly increasing, [m/s] > 0, [kg/m^3] >= 0
+    std::vector<double> mach;               // empty or one per t; NaN = not applicable
+    double update_interval = 0.01;          // [s], > 0
+
+    // (speed, density, mach) at t.
+    void at(double t, double& speed, double& density, double& mach) const;
 };
 
 struct SimOptions {
@@ -122,6 +169,9 @@ struct SimOptions {
     // Initial plant state (size of the plant's states, see Simulator::state_names);
     // empty = rest.
     Eigen::VectorXd x0;
+    Recording recording;
+    FlightSchedule schedule;
+    Stops stops;  // none by default
 
     // Throws ase::InvalidInput naming the parameter, value and allowed range.
     void validate() const;
@@ -132,9 +182,12 @@ struct ContactEvent {
     int from = 0, to = 0;  // mode ids, see mode_name
 };
 
-// Mode id = contact + 5 * saturation; contact 0 free, 1 contact+, 2 contact−,
-// 3 separated+ (g > δ but the damped force would pull), 4 separated−;
-// saturation 0 none, 1 +T_peak, 2 −T_peak.
+// Mode id = contact + 5 * saturation + 15 * fin_stop + 75 * shaft_stop; contact 0 free,
+// 1 contact+, 2 contact−, 3 separated+ (g > δ but the damped force would pull),
+// 4 separated−; saturation 0 none, 1 +T_peak, 2 −T_peak; fin_stop / shaft_stop: the
+// contact states 0..4 of the travel stop (0 off it; 1 on +limit, 2 on −limit, 3/4
+// separating). Without stops the ids are < 15, as before.
+constexpr int kModeCount = 375;
 std::string mode_name(int mode);
 
 struct SimStats {
@@ -182,6 +235,11 @@ class Engine;  // implementation
 //   auto y = sim.outputs();                 // {"alpha": ..., ...} at time()
 // Pulses and the command generator of the options are ignored; the inputs are what
 // set_inputs holds. The controller (if any) runs at its sample instants.
+//
+// Real-time use (docs/simulation.md: Real-time stepping): look the indices up once,
+// call prepare() (exact integrator: every mode and its propagators built), choose
+// Recording::Kind::None or Ring, then per tick set_input(i, v), advance_to(t),
+// read_outputs(buffer, n): none of these allocates on the exact path.
 class Simulator {
 public:
     Simulator(const AeroelasticModel& model, const SimOptions& options);
@@ -195,19 +253,65 @@ public:
     // "command" (Loop::ClosedLoop). Throws InvalidInput for unknown names or non-finite values.
     std::vector<std::string> input_names() const;
     void set_inputs(const std::map<std::string, double>& values);
+    // h, alpha, theta, gap, alpha_dot, current, torque, sensor, command, z_q_h, z_q_alpha,
+    // mode: the order of output(index) and read_outputs.
+    std::vector<std::string> output_names() const;
+    // Position in input_names / output_names; throws InvalidInput for an unknown name.
+    std::size_t input_index(const std::string& name) const;
+    std::size_t output_index(const std::string& name) const;
+    // set_inputs for one input by index (no allocation); throws InvalidInput for an index
+    // out of range or a non-finite value.
+    void set_input(std::size_t index, double value);
+    // Output `index` at time() (no allocation); throws InvalidInput out of range.
+    double output(std::size_t index) const;
+    // The first n outputs (n <= output_names().size(), else InvalidInput) into out.
+    void read_outputs(double* out, std::size_t n) const;
+    // Exact integrator: builds every reachable mode and the propagators over j/8 of the
+    // output interval (j = 1..8); from then on no tick allocates or computes a matrix
+    // exponential (a step of another length: the nearest of them, then the Taylor series
+    // over the remainder, truncation <= 2^-53 of the result), and the propagator of a
+    // length no longer depends on the lengths met before (restore_state replays bit for
+    // bit). Results agree with the unprepared path to rounding. CVODE: nothing.
+    // Call it before the first tick; calling it again rebuilds the same set.
+    void prepare();
+
     // Integrates to t (>= time()); throws InvalidInput for t < time() and
     // ase::NumericalError (time, state norm, CVODE flag) on failure.
     void advance_to(double t);
     double time() const;
-    // h, alpha, theta, gap, alpha_dot, current, torque, sensor, command, z_q_h, z_q_alpha
-    // and mode at time().
+    // Moves the clock to t (finite, >= 0) without integrating: the state is kept, the
+    // output / controller-sample grids continue from t. History kept.
+    void set_time(double t);
+    // The map form of read_outputs (allocates).
     std::map<std::string, double> outputs() const;
     Eigen::VectorXd state() const;  // plant states then controller states
     std::vector<std::string> state_names() const;
+
+    // Flight condition from now on (between ticks): airspeed [m/s] (> 0), density
+    // [kg/m^3] (>= 0), Mach (NaN = unchanged / not applicable). The plant is rebuilt at
+    // (speed, q = ρ U²/2) and the state carried over (docs/simulation.md: Time-varying
+    // flight condition). Throws InvalidInput for a Mach change in a regime whose
+    // aerodynamic realisation depends on Mach (compressible tables, supersonic fits,
+    // piston theory), naming the regime. The controller is not rescheduled.
+    void set_flight(double speed, double density, double mach);
+    double speed() const;    // [m/s]
+    double density() const;  // [kg/m^3]
+
+    // The complete dynamic state as an opaque blob: time, plant (and continuous
+    // controller) states, mode, held inputs, discrete controller state, command and
+    // sensor samples, sample/output counters, encoder RNG, flight condition, stats.
+    // Versioned header, the loop's dimensions and a checksum; restore_state throws
+    // InvalidInput for a blob from another build, loop or model, or a corrupt one.
+    // Restoring keeps the recorded history up to the saved time and drops later samples.
+    std::vector<std::uint8_t> save_state() const;
+    void restore_state(const std::vector<std::uint8_t>& blob);
+
     // Back to t = 0, options.x0, zero inputs, sensor noise re-seeded; history cleared.
+    // The flight condition stays what set_flight last made it.
     void reset();
     const SimStats& stats() const;
-    // History recorded at the output rate since the last reset (completed = true).
+    // History recorded at the output rate since the last reset (completed = true), in
+    // time order, as options.recording selects.
     const SimResult& history() const;
 
 private:

@@ -1,0 +1,231 @@
+"""Mixed H2/H∞ synthesis by LMIs (docs/mixed.md): the LMI optimum against the Riccati
+designs (SB10AD, SB10HD) with one objective switched off, the trade-off curve, the
+certificate re-check by the independent norm routes, and the case-file keys and CLI.
+
+The plant is a seeded 4-state generalised plant with nonsingular Riccati solutions (see
+docs/mixed.md, "Validation" and "Limits": on the bundled ASE case plants the LMI
+optimum is not attained — the command is measured noise-free, so the filtering problem
+is singular — and Clarabel stops a few per cent above it). Each solve takes about a
+second.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from asecli.errors import InvalidInput, NumericalError
+from asecli.lti.norms import h2_norm, hinf_norm
+from asecli.synthesis.mixed import mixed_synthesis
+from asecli.synthesis.riccati import closed_loop, h2_synthesis, hinf_synthesis
+
+W_ALL, Z_ALL = ["d1", "d2", "n"], ["z1", "z2", "zu"]
+HINF = (["d1", "n"], ["z1", "zu"])     # disturbance d1 and noise to z1 and effort
+H2 = (["d2", "n"], ["z2", "zu"])       # disturbance d2 and noise to z2 and effort
+
+
+def _plant(seed=0, n=4):
+    """w = [d1, d2, n], z = [z1, z2, zu], y with noise n, effort zu = u: D12 and D21 of
+    full rank, a generic (unstable) A."""
+    import control as ct
+
+    rng = np.random.default_rng(seed)
+    A = rng.normal(size=(n, n)) - 0.5 * np.eye(n)
+    B1, B2 = rng.normal(size=(n, 2)), rng.normal(size=(n, 1))
+    C1, C2 = rng.normal(size=(2, n)), rng.normal(size=(1, n))
+    B = np.hstack([B1, np.zeros((n, 1)), B2])
+    C = np.vstack([C1, np.zeros((1, n)), C2])
+    D = np.zeros((4, 4))
+    D[2, 3] = D[3, 2] = 1.0
+    return ct.ss(A, B, C, D, inputs=W_ALL + ["u"], outputs=Z_ALL + ["y"])
+
+
+def _sub(sys, inputs, outputs):
+    import control as ct
+
+    cols = [list(sys.input_labels).index(s) for s in inputs]
+    rows = [list(sys.output_labels).index(s) for s in outputs]
+    return ct.ss(sys.A, sys.B[:, cols], sys.C[rows], sys.D[np.ix_(rows, cols)])
+
+
+@pytest.fixture(scope="module")
+def plant():
+    return _plant()
+
+
+def _recheck(P, r):
+    """The controller's loop rebuilt here and its channel norms recomputed (AB13DD
+    checked by the σ̄ sweep; the Gramian), against the result and the LMI bounds."""
+    cl = closed_loop(P, r.controller, 1, 1)
+    assert np.max(np.linalg.eigvals(cl.A).real) < 0
+    if r.gamma_bound is not None:
+        g = hinf_norm(_sub(cl, *r.hinf_channel))
+        assert g == pytest.approx(r.gamma_inf, rel=1e-6)
+        assert g <= r.gamma_bound * (1 + r.cert_rtol)
+    if r.h2_bound is not None:
+        h = h2_norm(_sub(cl, *r.h2_channel))
+        assert np.isfinite(h) and h == pytest.approx(r.h2_norm, rel=1e-9)
+        assert h <= r.h2_bound * (1 + r.cert_rtol)
+
+
+def test_hinf_alone_equals_sb10ad(plant):
+    """With the H2 part switched off the LMI's γ is SB10AD's optimal γ within 1 %."""
+    ric = hinf_synthesis(plant, 1, 1)
+    assert ric.converged
+    r = mixed_synthesis(plant, 1, 1, hinf_channel=(W_ALL, Z_ALL))
+    assert r.h2_norm is None and r.gamma_inf is not None
+    assert r.gamma_inf == pytest.approx(ric.gamma, rel=0.01)
+    # the LMI's bound is at most the optimum plus the conditioning back-off (1e-3)
+    assert ric.bracket[0] * (1 - 1e-6) <= r.gamma_inf <= r.gamma_bound
+    assert r.gamma_bound <= ric.bracket[1] * (1 + 2e-3)
+    _recheck(plant, r)
+
+
+def test_h2_alone_equals_sb10hd(plant):
+    """With the H∞ part switched off the H2 norm is SB10HD's within 1 %."""
+    ric = h2_synthesis(plant, 1, 1)
+    r = mixed_synthesis(plant, 1, 1, h2_channel=(W_ALL, Z_ALL))
+    assert r.gamma_inf is None and r.h2_norm is not None
+    assert r.h2_norm == pytest.approx(ric.h2_norm, rel=0.01)
+    assert r.h2_norm >= ric.h2_norm * (1 - 1e-6)     # SB10HD's is the optimum
+    np.testing.assert_array_equal(np.asarray(r.controller.D), 0.0)  # strictly proper
+    _recheck(plant, r)
+
+
+def test_trade_off_curve_is_monotone(plant):
+    """H2 minimised subject to γ∞ ≤ bound at four bounds from 3× to 1.2× the H∞
+    channel's optimum: the certified H2 bound grows as the H∞ bound tightens, every
+    achieved γ∞ is within its bound, every loop is re-checked."""
+    import control as ct
+
+    sub = ct.ss(plant.A, plant.B[:, [0, 2, 3]], plant.C[[0, 2, 3]],
+                plant.D[np.ix_([0, 2, 3], [0, 2, 3])])
+    g0 = hinf_synthesis(sub, 1, 1).gamma          # optimum of the H∞ channel alone
+    curve = []
+    for f in (3.0, 2.0, 1.5, 1.2):
+        r = mixed_synthesis(plant, 1, 1, hinf_channel=HINF, h2_channel=H2,
+                            hinf_bound=f * g0)
+        assert r.gamma_bound <= f * g0 * (1 + 1e-6)
+        _recheck(plant, r)
+        curve.append(r.h2_bound)
+    assert len(curve) == 4 and all(np.isfinite(curve))
+    assert all(b > a for a, b in zip(curve, curve[1:])), curve
+    # the mixed bound is never below the H2 channel's own optimum (SB10HD on it)
+    h2_only = h2_synthesis(ct.ss(plant.A, plant.B[:, [1, 2, 3]], plant.C[[1, 2, 3]],
+                                 plant.D[np.ix_([1, 2, 3], [1, 2, 3])]), 1, 1).h2_norm
+    assert min(curve) >= h2_only * (1 - 1e-6)
+
+
+def test_h2_weight_form(plant):
+    """γ + w·ν² minimised: a larger weight on H2 gives a smaller H2 bound and a larger γ."""
+    lo = mixed_synthesis(plant, 1, 1, hinf_channel=HINF, h2_channel=H2, h2_weight=0.01)
+    hi = mixed_synthesis(plant, 1, 1, hinf_channel=HINF, h2_channel=H2, h2_weight=1.0)
+    for r in (lo, hi):
+        _recheck(plant, r)
+    assert hi.h2_bound < lo.h2_bound and hi.gamma_bound > lo.gamma_bound
+
+
+def test_infeasible_bound_fails_clearly(plant):
+    """An H∞ bound below the channel's optimum: Clarabel reports infeasibility, raised as
+    NumericalError (exit 3) naming it."""
+    ric = hinf_synthesis(plant, 1, 1)
+    with pytest.raises(NumericalError, match="infeasible"):
+        mixed_synthesis(plant, 1, 1, hinf_channel=(W_ALL, Z_ALL), h2_channel=H2,
+                        hinf_bound=0.5 * ric.gamma)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(), "both the H∞ and the H2 channel are empty"),
+    (dict(hinf_channel=HINF, h2_channel=H2), "exactly one of hinf_bound and h2_weight"),
+    (dict(hinf_channel=HINF, hinf_bound=1.0), "need both"),
+    (dict(hinf_channel=(["nope"], ["z1"])), "nope not among"),
+    (dict(hinf_channel=HINF, h2_channel=H2, hinf_bound=-1.0), "hinf_bound = -1.0"),
+])
+def test_bad_arguments(plant, kwargs, match):
+    with pytest.raises(InvalidInput, match=match):
+        mixed_synthesis(plant, 1, 1, **kwargs)
+
+
+# --------------------------------------------------------------- case file and CLI
+
+def _case(tmp_path, synthesis_lines):
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    text = (root / "data/cases/case04.toml").read_text()
+    text = text.replace('"../models/', f'"{root}/data/models/')
+    text = text.replace('type = "hinf"\n', 'type = "hinf"\n' + synthesis_lines + "\n", 1)
+    path = tmp_path / "mixed.toml"
+    path.write_text(text)
+    return path
+
+
+def test_case_keys_load(tmp_path):
+    from asecli.io.cases import load_case
+    from asecli.synthesis.design import mixed_channels
+
+    case = load_case(_case(tmp_path, 'objective = "mixed"\nhinf_channels = ["damping", '
+                                     '"sensor"]\nh2_channels = ["performance"]\n'
+                                     'hinf_bound = 1.2'))
+    assert case.synthesis == "mixed"
+    assert case.mixed == {"hinf_channels": ["damping", "sensor"],
+                          "h2_channels": ["performance"], "hinf_bound": 1.2,
+                          "h2_weight": None}
+    ch = mixed_channels(case.plant(), case.mixed)
+    assert ch["hinf_channel"] == (("w_c", "w_s"), ("z_c", "z_s"))
+    assert ch["h2_channel"] == (("d_F", "d_M", "d_n", "d_cmd"), ("e_per", "e_act"))
+
+
+def test_channel_names_match_the_plants():
+    """CHANNEL_NAMES (what the case keys accept) is what generalised_plant builds."""
+    from asecli.io.cases import bundled_case, load_case
+    from asecli.synthesis.plant import CHANNEL_NAMES
+
+    for number, method in ((1, "q"), (4, "g"), (7, "gq")):
+        plant = load_case(bundled_case(number)).plant()
+        assert tuple(c.name for c in plant.channels) == CHANNEL_NAMES[method]
+
+
+@pytest.mark.parametrize("lines, key", [
+    ('objective = "lmi"', "synthesis.objective"),
+    ('objective = "mixed"\nh2_channels = ["performance"]\nhinf_bound = 1.0',
+     "synthesis.hinf_channels is missing"),
+    ('objective = "mixed"\nhinf_channels = ["dq"]\nh2_channels = []', "synthesis.hinf_channels"),
+    ('objective = "mixed"\nhinf_channels = ["damping"]\nh2_channels = ["performance"]',
+     "exactly one of hinf_bound"),
+    ('objective = "mixed"\nhinf_channels = ["damping"]\nh2_channels = ["performance"]\n'
+     'hinf_bound = 1.0\nh2_weight = 1.0', "exactly one of hinf_bound"),
+    ('objective = "mixed"\nhinf_channels = ["damping"]\nh2_channels = []\nhinf_bound = 1.0',
+     "synthesis.hinf_bound"),
+    ('objective = "mixed"\nhinf_channels = ["damping"]\nh2_channels = ["performance"]\n'
+     'hinf_bound = -2.0', "synthesis.hinf_bound"),
+    ('h2_weight = 1.0', "synthesis.h2_weight applies to objective"),
+])
+def test_bad_case_keys_exit_2(cli, tmp_path, lines, key):
+    r = cli("synth", str(_case(tmp_path, lines)), "--out", str(tmp_path / "K.json"))
+    assert r.returncode == 2, r.stderr
+    assert key in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+
+
+def test_cli_trade_off_flags_exit_2(cli, tmp_path):
+    path = _case(tmp_path, "")
+    r = cli("synth", str(path), "--objective", "mixed", "--hinf-bound", "1.0")
+    assert r.returncode == 2 and "synthesis.hinf_channels is missing" in r.stderr, r.stderr
+    r = cli("synth", str(path), "--objective", "mixed", "--hinf-bound", "-1")
+    assert r.returncode == 2 and "--hinf-bound = -1" in r.stderr, r.stderr
+    r = cli("synth", str(path), "--h2-weight", "1", "--hinf-bound", "1")
+    assert r.returncode == 2 and "not allowed with" in r.stderr, r.stderr
+
+
+def test_cli_objective_replaces_the_case_type(cli, tmp_path):
+    """--objective hinf on an H2 case (5) runs the SB10AD design: the JSON is an H∞
+    record whose γ is the recomputed closed-loop norm's."""
+    import json
+
+    r = cli("synth", "5", "--objective", "hinf", "--json", "--quiet",
+            "--out", str(tmp_path / "K.json"))
+    assert r.returncode == 0, r.stderr
+    d = json.loads(r.stdout)
+    assert d["type"] == "hinf" and d["case"] == 5
+    assert d["closed_loop_hinf_norm"] == pytest.approx(d["gamma"], rel=1e-5)
+    assert d["gamma_inf"] >= d["closed_loop_hinf_norm"]
+    assert d["gamma_inf"] == pytest.approx(d["gamma"], rel=1e-5)
