@@ -187,6 +187,9 @@ TEST(CApi, BadModelPathAndBadOptionsNameTheFileAndKey) {
         {"[recording]\nkind = \"ring\"\nn = 0\n", "[recording] n"},
         {"[limiter]\nmax_rate_deg = 1\n", "did you mean 'max_rate_deg_s'"},
         {"q = [1, 2\n", "malformed TOML"},
+        // toml++ 3.3 has undefined behaviour on this (scripts/fuzz, on the model parser):
+        // refused before parsing, as in model files
+        {"q = 1 \xcf\x97\n", "a non-ASCII character outside a"},
         {"[stops]\nfin_deg = -1\n", "[stops] fin_deg"},
         {"[stops]\nfin_deg = 1\nrestitution = 0\n", "[stops] restitution"},
         {"[stops]\nshaft_deg = 1\n", "[stops] shaft_deg"},  // the AE run grounds the shaft

@@ -215,13 +215,15 @@ private:
     std::set<std::string> read_;
 };
 
+}  // namespace
+
 // toml++ 3.3 reaches __builtin_unreachable (undefined behaviour, found by scripts/fuzz)
 // when it asks whether a non-ASCII character outside a string is whitespace: for most code
 // points in U+00A1..U+0499 and U+FB26..U+FEFE its generated table has no case. TOML allows
 // non-ASCII text only in strings and comments, so such a character elsewhere is refused
 // first. The scan follows strings and comments only as far as it needs to: where it is
 // unsure it lets the text through, for toml++ to judge.
-void refuse_non_ascii_outside_strings(const std::string& text, const std::string& source) {
+void check_toml_text(const std::string& text, const std::string& source) {
     enum class In { code, comment, basic, literal, multiline_basic, multiline_literal };
     In in = In::code;
     std::size_t line = 1;
@@ -275,10 +277,8 @@ void refuse_non_ascii_outside_strings(const std::string& text, const std::string
     }
 }
 
-}  // namespace
-
 ModelData parse_model(const std::string& text, const std::string& source) {
-    refuse_non_ascii_outside_strings(text, source);
+    check_toml_text(text, source);
     toml::table root;
     try {
         root = toml::parse(text, source);

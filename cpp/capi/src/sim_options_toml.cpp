@@ -10,9 +10,12 @@
 
 #define TOML_HEADER_ONLY 1
 #define TOML_EXCEPTIONS 1
+// as in cpp/ase/src/model.cpp: toml++ 3.3's assertions check input its parser reports
+#define TOML_ASSERT(expr) static_cast<void>(0)
 #include <toml++/toml.h>
 
 #include "ase/errors.hpp"
+#include "ase/model.hpp"
 #include "ase/model_schema.hpp"
 #include "ase/sim/controller_file.hpp"
 
@@ -131,6 +134,7 @@ sim::Loop loop_of(const std::string& s) {
 }  // namespace
 
 sim::SimOptions parse_sim_options(const std::string& text, const std::string& source) {
+    check_toml_text(text, source);
     toml::table root;
     try {
         root = toml::parse(text, source);

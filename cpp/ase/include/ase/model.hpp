@@ -101,4 +101,9 @@ struct ModelData {
 ModelData load_model(const std::string& path);
 ModelData parse_model(const std::string& toml_text, const std::string& source_name);
 
+// Refuses (InvalidInput, with its line) text on which toml++ 3.3 has undefined behaviour —
+// a non-ASCII character outside strings and comments; every TOML reader of the engine
+// calls it before toml::parse.
+void check_toml_text(const std::string& text, const std::string& source_name);
+
 }  // namespace ase
