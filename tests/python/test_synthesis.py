@@ -372,10 +372,17 @@ def _children():
 @pytest.mark.skipif(not os.path.exists("/proc/self/task"), reason="needs Linux /proc")
 def test_worker_is_killed_on_timeout():
     before = set(_children())
-    # 1 µs: shorter than any round trip to the (persistent, possibly warm) worker process,
-    # so the limit is passed whatever the machine's speed
-    with pytest.raises(NumericalError, match="timed out after 1e-06 s"):
-        syn.hinf_synthesis(msd(), 1, 1, timeout=1e-6)
+    # A 120-state plant: its first SB10AD call takes far longer than 0.05 s, so no
+    # controller exists when the limit passes (on a timeout the synthesis keeps the best
+    # controller found so far: a tiny plant's first steps can beat any limit on a warm,
+    # persistent worker)
+    rng = np.random.default_rng(15)
+    A = -np.diag(np.linspace(1.0, 100.0, 120)) + 0.1 * rng.standard_normal((120, 120))
+    D = np.zeros((3, 3))
+    D[1, 2] = D[2, 1] = 1.0     # D12, D21 of full rank: past the plant checks
+    P = ct.ss(A, rng.standard_normal((120, 3)), rng.standard_normal((3, 120)), D)
+    with pytest.raises(NumericalError, match="timed out after 0.05 s"):
+        syn.hinf_synthesis(P, 1, 1, timeout=0.05)
     assert not set(_children()) - before   # (the killed one may be a worker from before)
 
 
