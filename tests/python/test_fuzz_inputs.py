@@ -6,6 +6,7 @@ processes), must give exit 0, 2 or 3, one stderr line on 2/3, NaN-free JSON on 0
 in bounded time (helpers and the contract: tests/python/fuzzing.py). A reader that cannot
 be reached cheaply through a command (reference, campaign) is also driven directly: it
 returns or raises InvalidInput, nothing else."""
+import collections
 import json
 import tomllib
 
@@ -197,52 +198,93 @@ NUMBER_TEXT = st.one_of(
 M1 = str(MODELS / "model1.toml")
 
 
+def _templates():
+    """The cheap commands with numeric options, as ``(command, template)``: ``template(x,
+    pick)`` gives the argv, ``x(lo, hi)`` drawing a number and ``pick(good, odd)`` a
+    choice. In the valid mode ``x`` draws inside [lo, hi], where the command must succeed,
+    and ``pick`` from ``good``; in the odd mode ``x`` draws :data:`NUMBER_TEXT` and
+    ``pick`` from both lists."""
+    return [
+        ("flutter", lambda x, pick: ["flutter", M1, "--range", x(1, 150), x(8000, 20000)]),
+        ("flutter", lambda x, pick: ["flutter", M1, "--tolerance", x(1e-6, 1e-2)]),
+        ("flutter", lambda x, pick: ["flutter", M1, "--speed", x(5, 100),
+                                     "--density", x(0.1, 1.5)]),
+        ("flutter", lambda x, pick: ["flutter", M1, "--altitude", x(0, 15000),
+                                     "--mach", x(0.01, 0.3)]),
+        ("flutter", lambda x, pick: ["flutter", M1, "--vary", "speed", "--range", x(1, 16),
+                                     x(30, 100)]),
+        ("sweep", lambda x, pick: ["sweep", M1, "--vary", "q", "--start", x(100, 4000),
+                                   "--stop", x(8000, 20000), "--points",
+                                   pick(["2", "3"], ["0", "1", "-3"]), "--quiet"]),
+        ("sweep", lambda x, pick: ["sweep", M1, "--vary", "speed", "--start", x(1, 16),
+                                   "--stop", x(30, 100), "--points", "3", "--clearance",
+                                   "--margin-speed", x(1, 1.5), "--g-required", x(0, 0.05),
+                                   "--quiet"]),
+        ("lco", lambda x, pick: ["lco", M1, "--q", x(100, 10000), "--freeplay-deg",
+                                 x(0.05, 1), "--quiet"]),
+        ("lco", lambda x, pick: ["lco", M1, "--q-sweep", x(100, 4000), x(5000, 10000),
+                                 pick(["2"], ["0", "2.5"]), "--freeplay-deg", "0.2",
+                                 "--quiet"]),
+        ("simulate", lambda x, pick: ["simulate", M1, "--q", x(100, 8000), "--freeplay-deg",
+                                      "0.2", "--t-end", "0.05", "--no-sensitivity",
+                                      "--quiet"]),
+        ("simulate", lambda x, pick: ["simulate", M1, "--q", "300", "--t-end", x(1e-3, 0.05),
+                                      "--output-rate", x(100, 5000), "--no-sensitivity",
+                                      "--quiet"]),
+        ("simulate", lambda x, pick: ["simulate", M1, "--q", "300", "--t-end", "0.05",
+                                      "--rtol", x(1e-8, 1e-4), "--atol", x(1e-12, 1e-6),
+                                      "--restitution", x(0.01, 1), "--pulse-ms", x(1, 20),
+                                      "--no-sensitivity", "--quiet"]),
+        ("simulate", lambda x, pick: ["simulate", M1, "--q", "300", "--t-end", "0.05",
+                                      "--max-steps",
+                                      pick(["100000"], ["0", "-1", "1",
+                                                        "9999999999999999999999"]),
+                                      "--no-sensitivity", "--quiet"]),
+        ("simulate", lambda x, pick: ["simulate", "--case", "1", "--controller",
+                                      "{controller}", "--t-end", "0.02", "--seed",
+                                      pick(["0", "7"], ["-1", "18446744073709551616"]),
+                                      "--noise-lsb", x(0, 1), "--command-deg", x(0.01, 2),
+                                      "--command-hz", x(0.5, 20), "--no-sensitivity",
+                                      "--quiet"]),
+        # Model 1 is incompressible, so --mach is refused here in either mode (the valid
+        # paths of matchpoint and envelope are tested on Models 2 and 3 elsewhere).
+        ("matchpoint", lambda x, pick: ["matchpoint", M1, "--mach", x(0.05, 0.8)]),
+        ("envelope", lambda x, pick: ["envelope", M1, "--alt-min", x(0, 5000), "--alt-max",
+                                      x(6000, 15000), "--alt-step",
+                                      pick(["5000"], ["nan", "0", "-1", "1e300"]),
+                                      "--mach", "0.05"]),
+    ]
+
+
 @st.composite
-def option_lines(draw):
-    """A cheap command with one to three of its numeric options set to odd values."""
-    x = lambda: draw(NUMBER_TEXT)  # noqa: E731
-    command = draw(st.sampled_from([
-        lambda: ["flutter", M1, "--range", x(), x()],
-        lambda: ["flutter", M1, "--tolerance", x()],
-        lambda: ["flutter", M1, "--speed", x(), "--density", x()],
-        lambda: ["flutter", M1, "--altitude", x(), "--mach", x()],
-        lambda: ["flutter", M1, "--vary", "speed", "--range", x(), x()],
-        lambda: ["sweep", M1, "--vary", "q", "--start", x(), "--stop", x(), "--points",
-                 draw(st.sampled_from(["0", "1", "2", "-3", "3"])), "--quiet"],
-        lambda: ["sweep", M1, "--vary", "speed", "--start", x(), "--stop", x(), "--points",
-                 "3", "--clearance", "--margin-speed", x(), "--g-required", x(), "--quiet"],
-        lambda: ["lco", M1, "--q", x(), "--freeplay-deg", x(), "--quiet"],
-        lambda: ["lco", M1, "--q-sweep", x(), x(), draw(st.sampled_from(["0", "2", "2.5"])),
-                 "--freeplay-deg", "0.2", "--quiet"],
-        lambda: ["matchpoint", M1, "--mach", x()],
-        lambda: ["envelope", M1, "--alt-min", x(), "--alt-max", x(), "--alt-step",
-                 draw(st.sampled_from(["nan", "0", "-1", "5000", "1e300"])), "--mach", "0.05"],
-        lambda: ["simulate", M1, "--q", x(), "--freeplay-deg", "0.2", "--t-end", "0.05",
-                 "--no-sensitivity", "--quiet"],
-        lambda: ["simulate", M1, "--q", "300", "--t-end", x(), "--output-rate", x(),
-                 "--no-sensitivity", "--quiet"],
-        lambda: ["simulate", M1, "--q", "300", "--t-end", "0.05", "--rtol", x(), "--atol", x(),
-                 "--restitution", x(), "--pulse-ms", x(), "--no-sensitivity", "--quiet"],
-        lambda: ["simulate", M1, "--q", "300", "--t-end", "0.05", "--max-steps",
-                 draw(st.sampled_from(["0", "-1", "1", "9999999999999999999999"])),
-                 "--no-sensitivity", "--quiet"],
-        lambda: ["simulate", "--case", "1", "--controller", "{controller}", "--t-end", "0.02",
-                 "--seed", draw(st.sampled_from(["-1", "0", "18446744073709551616"])),
-                 "--noise-lsb", x(), "--command-deg", x(), "--command-hz", x(),
-                 "--no-sensitivity", "--quiet"],
-    ]))
-    return command() + ["--json"]
+def option_line(draw, template, valid: bool):
+    """One argv of ``template`` (see :func:`_templates`) in the valid or the odd mode."""
+    def x(lo, hi):
+        return draw(st.floats(min_value=lo, max_value=hi).map(repr) if valid else NUMBER_TEXT)
+
+    def pick(good, odd):
+        return draw(st.sampled_from(good if valid else odd + good))
+
+    return template(x, pick) + ["--json"]
 
 
 def test_numeric_options_keep_the_contract(controller):
-    def body(argv):
-        argv = [a.replace("{controller}", str(controller)) for a in argv]
-        return argv[0], check_contract(cli(*argv), argv).code
-
-    seen = explore(option_lines(), 120, body)
+    """Every template is run in both modes (so each command's successful and refused
+    paths are reached by design, whatever sequence the generator takes): valid options
+    must succeed (except where the model refuses --mach), odd ones keep the contract."""
+    seen = collections.Counter()
+    for command, template in _templates():
+        for valid, examples in ((True, 3), (False, 6)):
+            def body(argv):
+                argv = [a.replace("{controller}", str(controller)) for a in argv]
+                code = check_contract(cli(*argv), argv).code
+                assert code == 0 or not valid or command in ("matchpoint", "envelope"), argv
+                return command, code
+            seen.update(explore(option_line(template, valid), examples, body))
     for command in ("flutter", "sweep", "lco", "matchpoint", "envelope", "simulate"):
         assert seen[command, 2], (command, seen)
-    assert sum(n for (_, code), n in seen.items() if code == 0) >= 10, seen
+    for command in ("flutter", "sweep", "lco", "simulate"):
+        assert seen[command, 0], (command, seen)
 
 
 # ------------------------------------------------------------------ real processes

@@ -206,3 +206,43 @@ def test_simulate_end_time_below_the_output_grid_ends(options):
         json.loads(r.stdout)
     else:
         assert len(r.stderr.strip().splitlines()) == 1, r.stderr
+
+
+# ------------------------------------------------------------- numeric options (2026-12-23)
+# Found when the option fuzzing was made to draw valid and odd values by design; each
+# gave exit 3 ("numerical failure") on what is bad input, or on a valid one.
+
+M1 = str(MODELS / "model1.toml")
+
+
+@pytest.mark.parametrize("options, needle", [
+    # 0.5 ρ V² beyond the float range: Python's float power raised OverflowError
+    (["--speed", "1e300", "--density", "1e300"], "no finite dynamic pressure"),
+    (["--altitude", "1e-300", "--mach", "1e300"], "no finite dynamic pressure"),
+])
+def test_flight_point_without_a_finite_dynamic_pressure_is_refused(options, needle):
+    _refused(["flutter", M1, *options, "--json"], needle)
+
+
+def test_simulate_record_beyond_the_float_range_is_refused():
+    # math.floor(inf) in the memory estimate: "cannot convert float infinity to integer"
+    _refused(["simulate", M1, "--q", "300", "--t-end", "1e300", "--output-rate", "1e300",
+              "--no-sensitivity", "--json", "--quiet"], "inf samples", "--t-end")
+
+
+def test_simulate_rtol_below_what_cvode_can_meet_is_refused():
+    # CVODE stopped at its first step with CV_TOO_MUCH_ACC
+    _refused(["simulate", M1, "--q", "300", "--t-end", "0.05", "--rtol", "4e-139",
+              "--no-sensitivity", "--json", "--quiet"], "cvode.rtol = 4e-139", "[1e-14, 1)")
+
+
+def test_flutter_tolerance_below_the_float_spacing_converges():
+    # Brent's step floor lacked zbrent's 2 eps |b| term: a tolerance below the spacing of
+    # doubles at the root cycled to "root refinement did not converge in 200 iterations".
+    # Now the root is refined to machine precision: the same crossing as the default
+    # tolerance (0.01 Pa) within that tolerance.
+    fine, coarse = (json.loads(check_contract(cli(*argv), argv).out)["upper"]
+                    for argv in (["flutter", M1, "--tolerance", "1e-300", "--json"],
+                                 ["flutter", M1, "--json"]))
+    assert fine is not None and coarse is not None
+    assert abs(fine["q"] - coarse["q"]) <= 0.01, (fine, coarse)

@@ -1,6 +1,7 @@
 #include "root_find.hpp"
 
 #include <algorithm>
+#include <limits>
 
 namespace ase::detail {
 
@@ -21,7 +22,10 @@ double refine_root(CountedFunction& f, double a, double b, double fa, double fb,
     for (int it = 0; it < max_iterations; ++it) {
         if ((fb > 0) == (fc > 0)) { c = a; fc = fa; d = e = b - a; }
         if (std::abs(fc) < std::abs(fb)) { a = b; b = c; c = a; fa = fb; fb = fc; fc = fa; }
-        const double tol1 = 0.5 * tol, xm = 0.5 * (c - b);
+        // The 2 eps |b| term (as in zbrent) makes a tolerance finer than the float spacing
+        // at the root end at machine precision instead of cycling to max_iterations.
+        const double tol1 = 2.0 * std::numeric_limits<double>::epsilon() * std::abs(b) + 0.5 * tol,
+                     xm = 0.5 * (c - b);
         if (std::abs(xm) <= tol1 || fb == 0.0) return b;
         if (std::abs(e) >= tol1 && std::abs(fa) > std::abs(fb)) {
             double p, q, r;

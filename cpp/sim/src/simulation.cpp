@@ -159,8 +159,10 @@ void SimOptions::validate() const {
             sensor.resolution, "finite and >= 0 (0 = the model's)");
     require(std::isfinite(sensor.hold_time) && sensor.hold_time >= 0, "sensor.hold_time [s]",
             sensor.hold_time, "finite and >= 0");
-    require(std::isfinite(cvode.rtol) && cvode.rtol > 0 && cvode.rtol < 1, "cvode.rtol",
-            cvode.rtol, "in (0, 1)");
+    // Below about 50 unit roundoffs CVODE cannot meet the tolerance (CV_TOO_MUCH_ACC at the
+    // first step): a bad input, refused before the run rather than failed in it.
+    require(std::isfinite(cvode.rtol) && cvode.rtol >= 1e-14 && cvode.rtol < 1, "cvode.rtol",
+            cvode.rtol, "in [1e-14, 1)");
     require(std::isfinite(cvode.atol) && cvode.atol > 0, "cvode.atol", cvode.atol, "finite and > 0");
     require(cvode.max_steps > 0, "cvode.max_steps", static_cast<double>(cvode.max_steps), "> 0");
     require(std::isfinite(cvode.max_step) && cvode.max_step >= 0, "cvode.max_step [s]",

@@ -27,7 +27,7 @@ class FlightCondition:
 
     @property
     def q(self) -> float:
-        return 0.5 * self.density * self.speed**2
+        return 0.5 * self.density * self.speed * self.speed  # inf, not OverflowError
 
 
 class Model:
@@ -150,7 +150,13 @@ class Model:
             cond = base
         if q is not None:
             _non_negative("q [Pa]", q)
-            cond = FlightCondition(cond.speed, 2.0 * q / cond.speed**2)
+            cond = FlightCondition(cond.speed, 2.0 * q / (cond.speed * cond.speed))
+        # A product beyond the float range (e.g. --speed 1e300) is a bad input, not a
+        # numerical failure of an analysis: refuse it before anything is computed.
+        if not (math.isfinite(cond.speed) and math.isfinite(cond.density)
+                and math.isfinite(0.5 * cond.density * cond.speed * cond.speed)):
+            raise InvalidInput(f"the flight point (speed {cond.speed:g} m/s, density "
+                               f"{cond.density:g} kg/m^3) has no finite dynamic pressure")
         return cond
 
     def state_space(self, speed=None, density=None):

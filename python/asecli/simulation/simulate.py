@@ -339,7 +339,14 @@ def record_bytes(t_end: float, output_rate: float) -> float:
     """Memory [bytes] of the recorded history of a run of ``t_end`` [s] sampled at
     ``output_rate`` [Hz]: every engine column, 8 B a value, held twice (the engine's
     record and the Python copy)."""
-    return (math.floor(t_end * output_rate) + 1) * len(_SIGNALS) * 8 * 2
+    return record_samples(t_end, output_rate) * len(_SIGNALS) * 8 * 2
+
+
+def record_samples(t_end: float, output_rate: float) -> float:
+    """Recorded samples of a run (a float: ``inf`` when the product overflows, which
+    :func:`math.floor` would raise on)."""
+    n = t_end * output_rate
+    return math.floor(n) + 1.0 if math.isfinite(n) else math.inf
 
 
 def check_record_size(t_end: float, output_rate: float) -> None:
@@ -348,7 +355,7 @@ def check_record_size(t_end: float, output_rate: float) -> None:
     if need > SIM_MAX_RECORD_BYTES:
         raise InvalidInput(
             f"t_end {t_end:g} s at output rate {output_rate:g} Hz records "
-            f"{math.floor(t_end * output_rate) + 1:.3g} samples of {len(_SIGNALS)} signals "
+            f"{record_samples(t_end, output_rate):.3g} samples of {len(_SIGNALS)} signals "
             f"({need / 1024**3:.3g} GiB), above the limit of "
             f"{SIM_MAX_RECORD_BYTES / 1024**3:g} GiB: shorten --t-end or lower --output-rate")
 
