@@ -2,7 +2,9 @@
 # Debian packages (system) and a virtual environment .venv with the package.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-VENV="$ROOT/.venv"
+# ASECLI_VENV: another checkout's venv for the dependencies (scripts/sanitize in a scratch
+# clone uses the main checkout's instead of installing them all again).
+VENV="${ASECLI_VENV:-$ROOT/.venv}"
 APT_PACKAGES=(libeigen3-dev libsundials-dev libtomlplusplus-dev nlohmann-json3-dev libgtest-dev cmake
               ninja-build g++ ccache chromium)
 # Both builds (the C++-only test tree and the Python package) compile the same engine
@@ -51,6 +53,31 @@ ensure_venv() {
     log "waiting for $BUILD_LOCK (another build of asecli is running)"
     flock "$lock_fd"
   fi
+  install_dependencies
+  local now
+  now="$("$VENV/bin/python" "$ROOT/scripts/install_state.py" state "$ROOT")"
+  if [ -f "$STAMP" ] && [ "$(cat "$STAMP")" = "$now" ]; then
+    log "asecli in $VENV is up to date with the sources: not rebuilding"
+  else
+    build_package
+    "$VENV/bin/python" "$ROOT/scripts/install_state.py" state "$ROOT" >"$STAMP"
+  fi
+  exec {lock_fd}>&-
+  export PATH="$VENV/bin:$PATH"
+}
+
+# The venv and the Python dependencies only, without building the package (what
+# scripts/sanitize needs: it builds its own instrumented extension).
+ensure_dependencies() {
+  local lock_fd
+  exec {lock_fd}>>"$BUILD_LOCK"
+  flock "$lock_fd"
+  install_dependencies
+  exec {lock_fd}>&-
+}
+
+# Create the venv if needed and install the missing dependencies (lock held by the caller).
+install_dependencies() {
   if [ ! -x "$VENV/bin/python" ]; then
     log "creating $VENV"
     python3 -m venv "$VENV"
@@ -73,16 +100,6 @@ ensure_venv() {
       exit 1
     fi
   fi
-  local now
-  now="$("${state[@]}" state "$ROOT")"
-  if [ -f "$STAMP" ] && [ "$(cat "$STAMP")" = "$now" ]; then
-    log "asecli in $VENV is up to date with the sources: not rebuilding"
-  else
-    build_package
-    "${state[@]}" state "$ROOT" >"$STAMP"
-  fi
-  exec {lock_fd}>&-
-  export PATH="$VENV/bin:$PATH"
 }
 
 # Build the C++ engine and the Python package and install them into the venv (called

@@ -61,6 +61,22 @@ def test_cvode_matches_exact_path_ae(m1):
     assert a.lco.frequency_hz == pytest.approx(b.lco.frequency_hz, rel=1e-5)
 
 
+def test_exact_path_over_long_output_intervals_keeps_every_contact(m1):
+    """An output interval of many LCO periods (0.1 Hz output, LCO near 6.7 Hz): the
+    exact integrator sub-steps it at a quarter period of the fastest mode, so it finds
+    the same contacts as at the dense output grid and as CVODE. (Before, one step spanned
+    the interval: its event search saw one turn of a guard per step, and flowed a bracket
+    of many periods backwards until the exponential overflowed.)"""
+    runs = [S.simulate_model(m1, 550.0, 0.2, PULSE, 10.0, 20.0, integrator=integ,
+                             output_rate=rate, sensitivity=False)
+            for integ, rate in (("exact", 0.1), ("exact", 2500.0), ("cvode", 0.1))]
+    assert all(r.completed for r in runs)
+    events = [r.stats["events"] for r in runs]
+    assert events[0] > 100 and len(set(events)) == 1, events
+    np.testing.assert_allclose([e[0] for e in runs[0].events], [e[0] for e in runs[1].events],
+                               rtol=0, atol=1e-9)
+
+
 def test_cvode_matches_exact_path_closed_loop(case1):
     """Discrete controller, freeplay, ideal sensor (a quantiser makes any two integrators
     part at the first LSB flip)."""

@@ -2,6 +2,7 @@
 // the system augmented with its held inputs; guards located inside the step on the exact
 // trajectory (Newton on the guard value, which is analytic in τ), including a guard crossed
 // and re-crossed within one step (a contact shorter than the step).
+#include <Eigen/Eigenvalues>
 #include <unsupported/Eigen/MatrixFunctions>
 
 #include <algorithm>
@@ -27,6 +28,15 @@ Propagator propagator(const ModeSystem& m, double h) {
     p.Phi = X.topLeftCorner(n, n);
     p.Gu = X.block(0, n, n, k);
     p.Gf = X.block(0, n + k, n, 1);
+    // A state without dynamics (its rows of A, E and f zero: a jammed shaft) keeps its
+    // value exactly; the Padé solve inside exp() can leave rounding in its row.
+    for (Eigen::Index r = 0; r < n; ++r) {
+        if (!m.A.row(r).isZero(0) || !m.E.row(r).isZero(0) || m.f(r) != 0) continue;
+        p.Phi.row(r).setZero();
+        p.Phi(r, r) = 1.0;
+        p.Gu.row(r).setZero();
+        p.Gf(r) = 0.0;
+    }
     if (!p.Phi.allFinite() || !p.Gu.allFinite() || !p.Gf.allFinite())
         throw NumericalError("matrix exponential is not finite for a step of " +
                              std::to_string(h) + " s");
@@ -46,6 +56,18 @@ constexpr double kTaylorNorm = 4.0;
 // nearest of them followed by the Taylor flow over the remainder r = h - h_j,
 // |r| <= h_out/(2 kBases): a few matrix-vector products instead of an exponential.
 constexpr int kBases = 8;
+
+// The longest step over which a guard, a combination of the mode's responses, turns at most
+// once (crossed_before_peak sees one interior maximum per step): a quarter period of the
+// fastest oscillation, (π/2) / max |Im λ(A)|. Output intervals are far shorter at the usual
+// rates; a long one (`--output-rate 0.01`) is sub-stepped so no contact is lost in it and no
+// event search flows a bracket of many periods backwards (an exponential that overflows).
+double oscillation_step_limit(const Eigen::MatrixXd& A) {
+    if (A.rows() == 0) return INFINITY;
+    const double w = Eigen::EigenSolver<Eigen::MatrixXd>(A, false).eigenvalues().imag()
+                         .cwiseAbs().maxCoeff();
+    return w > 0 ? 0.5 * M_PI / w : INFINITY;
+}
 
 class ExactIntegrator final : public SegmentIntegrator {
 public:
@@ -98,7 +120,7 @@ private:
         std::vector<Eigen::RowVectorXd> guard_rates;   // c A of each guard: d(c z)/dt = c ż
         std::vector<Eigen::RowVectorXd> guard_accels;  // c A²: d²(c z)/dt² = c A ż
         double norm = 0;                               // ‖A‖₁
-        double max_step = INFINITY;                    // FreeplaySystem::event_step_limit
+        double max_step = INFINITY;  // event_step_limit (stiff stops), oscillation_step_limit
         std::map<long long, Propagator> cache;         // by step length (1e-13 s resolution)
         // Prepared: (length, propagator in cache) for j/kBases of the output interval.
         std::array<std::pair<double, const Propagator*>, kBases> bases{};
@@ -107,7 +129,8 @@ private:
     ModeData& mode_data(int id) {
         auto it = modes_.find(id);
         if (it == modes_.end()) {
-            ModeData d{sys_.mode(id), sys_.guards(id), {}, {}, 0, sys_.event_step_limit(id),
+            ModeData d{sys_.mode(id), sys_.guards(id), {}, {}, 0,
+                       std::min(sys_.event_step_limit(id), oscillation_step_limit(sys_.mode(id).A)),
                        {}, {}};
             for (const Guard& g : d.guards) {
                 d.guard_rates.emplace_back(g.c * d.sys.A);
@@ -198,8 +221,9 @@ private:
         while (t < t_end) {
             ModeData& d = mode_data(mode);
             forcing(d, u);
-            // On a stiff stop the guards oscillate faster than a tick: sub-steps of the
-            // mode's limit (one cached propagator) so that none turns twice in a step.
+            // On a stiff stop the guards oscillate faster than a tick, and a long output
+            // interval spans many periods: sub-steps of the mode's limit (one cached
+            // propagator) so that no guard turns twice in a step.
             const bool sub = t_end - t > d.max_step;
             const double h = sub ? d.max_step : t_end - t;
             const double t_next = sub ? t + h : t_end;
