@@ -2,6 +2,7 @@
 #include <pybind11/functional.h>
 #include <pybind11/stl.h>
 
+#include "ase/loop_frequency.hpp"
 #include "ase/loop_search.hpp"
 #include "bindings.hpp"
 
@@ -27,6 +28,26 @@ void asepy::bind_loops(py::module_& m) {
     m.def("loop_q_search_rebuild", &loop_q_search_rebuild, py::arg("loop"), py::arg("speed"),
           py::arg("q0"), py::arg("q_lo"), py::arg("q_hi"), py::arg("options") = SearchOptions{},
           release(), "p-method limits of a closed loop (plant rebuilt at every q).");
+
+    py::enum_<FrequencyAero>(m, "FrequencyAero")
+        .value("exact", FrequencyAero::Exact)
+        .value("realised", FrequencyAero::Realised);
+    py::class_<FrequencySearchOptions>(m, "FrequencySearchOptions")
+        .def(py::init<>())
+        .def_readwrite("points_per_decade", &FrequencySearchOptions::points_per_decade)
+        .def_readwrite("decades_below", &FrequencySearchOptions::decades_below)
+        .def_readwrite("decades_above", &FrequencySearchOptions::decades_above)
+        .def_readwrite("max_refinements", &FrequencySearchOptions::max_refinements)
+        .def_readwrite("points_per_pole", &FrequencySearchOptions::points_per_pole);
+    m.def("loop_q_search_frequency", &loop_q_search_frequency, py::arg("loop"), py::arg("speed"),
+          py::arg("q0"), py::arg("q_lo"), py::arg("q_hi"), py::arg("aero"),
+          py::arg("options") = FrequencySearchOptions{}, release(),
+          "Limits of a closed loop with frequency-domain aerodynamics (exact or the "
+          "realisation's transfer): determinant crossings and a Nyquist count.");
+    m.def("q_search_frequency", &q_search_frequency, py::arg("model"), py::arg("speed"),
+          py::arg("q0"), py::arg("q_lo"), py::arg("q_hi"), py::arg("aero"),
+          py::arg("options") = FrequencySearchOptions{}, release(),
+          "The same for the fin alone (shaft held): open-loop limits in q.");
 
     py::class_<LoopBoundary>(m, "LoopBoundary")
         .def_readonly("value", &LoopBoundary::value)

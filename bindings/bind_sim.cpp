@@ -140,6 +140,32 @@ void asepy::bind_sim(py::module_& m) {
         .def(py::init<>())
         .def_readwrite("fin", &Stops::fin, "on the fin pitch alpha")
         .def_readwrite("shaft", &Stops::shaft, "on the output shaft angle theta");
+    py::class_<Fault> fault(m, "Fault", "timed sensor/actuator fault, active for start <= t < end "
+                                        "(docs/simulation.md: Faults)");
+    py::enum_<Fault::Kind> fault_kinds(fault, "Kind");
+    for (const Fault::Kind k :
+         {Fault::Kind::SensorStuck, Fault::Kind::SensorHold, Fault::Kind::SensorDropout,
+          Fault::Kind::SensorBias, Fault::Kind::SensorNoiseBurst, Fault::Kind::CurrentLoss,
+          Fault::Kind::StuckCurrent, Fault::Kind::TorqueConstant, Fault::Kind::JammedShaft})
+        fault_kinds.value(to_string(k).c_str(), k);  // (pybind11 copies the name)
+    fault.def(py::init<>())
+        .def(py::init([](const std::string& kind, double start, double end, double value) {
+                 Fault f;
+                 f.kind = fault_kind(kind);
+                 f.start = start;
+                 f.end = end;
+                 f.value = value;
+                 return f;
+             }),
+             py::arg("kind"), py::arg("start"),
+             py::arg("end") = std::numeric_limits<double>::infinity(), py::arg("value") = 0.0)
+        .def_readwrite("kind", &Fault::kind)
+        .def_readwrite("start", &Fault::start, "[s]")
+        .def_readwrite("end", &Fault::end, "[s]; inf = permanent")
+        .def_readwrite("value", &Fault::value,
+                       "hold period [s], bias [rad], noise RMS [rad], k_T factor; else 0")
+        .def_property_readonly("name", [](const Fault& f) { return to_string(f.kind); })
+        .def_property_readonly("is_sensor", &Fault::is_sensor);
     py::class_<SimOptions>(m, "SimOptions")
         .def(py::init<>())
         .def_readwrite("loop", &SimOptions::loop)
@@ -161,6 +187,7 @@ void asepy::bind_sim(py::module_& m) {
         .def_readwrite("recording", &SimOptions::recording)
         .def_readwrite("schedule", &SimOptions::schedule)
         .def_readwrite("stops", &SimOptions::stops)
+        .def_readwrite("faults", &SimOptions::faults)
         .def("validate", &SimOptions::validate);
 
     py::class_<ContactEvent>(m, "ContactEvent")

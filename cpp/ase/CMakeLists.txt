@@ -7,10 +7,12 @@ add_library(ase_core STATIC
   src/closed_loop.cpp
   src/dq_response.cpp
   src/atmosphere.cpp
+  src/beam.cpp
   src/errors.cpp
   src/flutter.cpp
   src/indicial.cpp
   src/lco.cpp
+  src/loop_frequency.cpp
   src/loop_search.cpp
   src/match_point.cpp
   src/model.cpp

@@ -26,7 +26,9 @@ add_executable(ase_tests
   test_supersonic.cpp
   test_compressible.cpp
   test_loop_search.cpp
+  test_loop_frequency.cpp
   test_modes.cpp
+  test_beam.cpp
 )
 target_link_libraries(ase_tests PRIVATE ase::core GTest::gtest_main)
 # test_loop_search.cpp also checks the private sign-change finder (cpp/ase/src/root_find.hpp).
@@ -66,6 +68,7 @@ add_executable(sim_tests
   test_sim.cpp
   test_sim_closed_loop.cpp
   test_sim_stops.cpp
+  test_sim_faults.cpp
   test_controller_file.cpp
 )
 target_link_libraries(sim_tests PRIVATE ase::sim GTest::gtest_main)

@@ -193,6 +193,16 @@ TEST(CApi, BadModelPathAndBadOptionsNameTheFileAndKey) {
         {"[stops]\nfin_deg = -1\n", "[stops] fin_deg"},
         {"[stops]\nfin_deg = 1\nrestitution = 0\n", "[stops] restitution"},
         {"[stops]\nshaft_deg = 1\n", "[stops] shaft_deg"},  // the AE run grounds the shaft
+        {"faults = 1\n", "faults must be an array of tables"},
+        {"[[faults]]\nkind = \"stuck\"\n", "[[faults]] #1 needs start"},
+        {"[[faults]]\nkind = \"jam\"\nstart = 0\n", "fault kind 'jam': must be one of"},
+        {"[[faults]]\nkind = \"bias\"\nstart = 0\n", "bias needs bias_deg"},
+        {"[[faults]]\nkind = \"stuck\"\nstart = 0\nfactor = 1\n",
+         "factor is not a parameter of stuck"},
+        {"[[faults]]\nkind = \"hold\"\nstart = 0\nperiod = 0\n", "[[faults]] #1 period"},
+        {"[[faults]]\nkind = \"stuck\"\nstart = 1\nend = 0.5\n", "end [s]"},
+        {"[[faults]]\nkind = \"stuck\"\nstart = 0\nduration = 1\n", "unknown key 'duration'"},
+        {"[[faults]]\nkind = \"current_loss\"\nstart = 0\n", "actuator faults need"},
     };
     for (const Case& c : cases) {
         EXPECT_EQ(ase_sim_create(kModel.c_str(), c.text, &s), ASE_INVALID_INPUT) << c.text;
@@ -246,6 +256,50 @@ TEST(CApi, StopsTable) {
     EXPECT_GT(held, L);
     EXPECT_LE(held, L + v * std::sqrt(d.structure.I_alpha / ks));
     EXPECT_GT(free, 2 * held);
+}
+
+// The [[faults]] tables reach the engine: a plant run through the C API equals, bit for
+// bit, the C++ Simulator with the same faults built by hand (degrees -> rad).
+TEST(CApi, FaultsTables) {
+    const std::string text =
+        "loop = \"plant\"\nintegrator = \"exact\"\nq = 500.0\n"
+        "[[faults]]\nkind = \"current_loss\"\nstart = 0.01\nend = 0.03\n"
+        "[[faults]]\nkind = \"bias\"\nstart = 0.005\nbias_deg = 0.5\n"
+        "[[faults]]\nkind = \"torque_constant\"\nstart = 0.02\nfactor = 0.5\n";
+    Sim c;
+    ASSERT_EQ(ase_sim_create(kModel.c_str(), text.c_str(), &c.p), ASE_OK) << ase_last_error();
+    const ase::AeroelasticModel model(ase::load_model(kModel));
+    ase::sim::SimOptions o;
+    o.loop = ase::sim::Loop::Plant;
+    o.integrator = ase::sim::Integrator::Exact;
+    o.q = 500.0;
+    o.recording.kind = ase::sim::Recording::Kind::None;
+    using K = ase::sim::Fault::Kind;
+    o.faults = {{K::CurrentLoss, 0.01, 0.03, 0.0}, {K::SensorBias, 0.005, INFINITY, 0.5 * kDeg},
+                {K::TorqueConstant, 0.02, INFINITY, 0.5}};
+    ase::sim::Simulator sim(model, o);
+    const std::size_t cur = index_of(c.p, "current", true);
+    ASSERT_EQ(ase_sim_set_input(c.p, cur, 0.5), ASE_OK);
+    sim.set_inputs({{"current", 0.5}});
+    int biased = 0;
+    double alpha_prev = 0;
+    for (int k = 1; k <= 125; ++k) {
+        ASSERT_EQ(ase_sim_advance(c.p, k / 2500.0), ASE_OK) << ase_last_error();
+        sim.advance_to(k / 2500.0);
+        for (const char* name : {"sensor", "theta", "current", "torque"}) {
+            double y = NAN;
+            ASSERT_EQ(ase_sim_get_output(c.p, index_of(c.p, name, false), &y), ASE_OK);
+            ASSERT_EQ(y, sim.outputs().at(name)) << name << " at tick " << k;
+        }
+        // The reading at tick k is the sample at tick k-1: the bias on it from 5 ms on.
+        if (k - 1 >= 13) {
+            EXPECT_EQ(sim.outputs().at("sensor"), alpha_prev + 0.5 * kDeg) << k;
+            ++biased;
+        }
+        alpha_prev = sim.outputs().at("alpha");
+    }
+    EXPECT_GT(biased, 100);
+    EXPECT_NE(alpha_prev, 0.0);
 }
 
 TEST(CApi, AdvanceAndInputErrors) {

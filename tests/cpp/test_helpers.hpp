@@ -2,6 +2,7 @@
 // Shared helpers of the C++ unit tests: model builders and small numerical
 // utilities written independently of the engine.
 #include <Eigen/Dense>
+#include <gtest/gtest.h>
 #include <algorithm>
 #include <cmath>
 #include <complex>
@@ -14,6 +15,19 @@
 namespace ase_test {
 
 inline std::string model1_path() { return std::string(ASE_DATA_DIR) + "/models/model1.toml"; }
+
+// Model 1, loaded once per test binary (tests must not modify it).
+inline const ase::AeroelasticModel& model1() {
+    static const ase::AeroelasticModel m(ase::load_model(model1_path()));
+    return m;
+}
+
+// The position of `name` in `names` (a test failure, and names.size(), if absent).
+inline std::size_t index_of(const std::vector<std::string>& names, const std::string& name) {
+    const auto it = std::find(names.begin(), names.end(), name);
+    EXPECT_NE(it, names.end()) << name;
+    return static_cast<std::size_t>(it - names.begin());
+}
 
 // Nondimensional typical section (Lee/Hodges convention) mapped to dimensional
 // ModelData with b = 1, span = 1, rho = 1, omega_alpha = 1:

@@ -21,17 +21,14 @@
 
 namespace {
 
+using ase_test::model1;
+
 using ase::sim::Integrator;
 using ase::sim::Loop;
 using ase::sim::SimOptions;
 using ase::sim::SimResult;
 
 constexpr double kDeg = M_PI / 180.0;
-
-const ase::AeroelasticModel& model1() {
-    static const ase::AeroelasticModel m(ase::load_model(ase_test::model1_path()));
-    return m;
-}
 
 SimOptions ae_options(Integrator integ, double delta_deg, double t_end, double moment = 1.0) {
     SimOptions o;

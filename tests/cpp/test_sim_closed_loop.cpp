@@ -17,6 +17,8 @@
 
 namespace {
 
+using ase_test::model1;
+
 using ase::sim::Controller;
 using ase::sim::Integrator;
 using ase::sim::Loop;
@@ -25,11 +27,6 @@ using ase::sim::SimResult;
 
 constexpr double kDeg = M_PI / 180.0;
 constexpr double kTs = 1.0 / 2500.0;
-
-const ase::AeroelasticModel& model1() {
-    static const ase::AeroelasticModel m(ase::load_model(ase_test::model1_path()));
-    return m;
-}
 
 // i = kp (command − alpha_meas) (+ an unused state), discrete (Ts > 0) or continuous.
 Controller static_gain(double kp, double ts, bool with_state = true) {

@@ -27,6 +27,8 @@
 // Allocation counter of this test binary: every operator new goes through here. (Global by
 // necessity: it is what replacing the global allocation functions means.)
 namespace {
+
+using ase_test::model1;
 std::atomic<long> g_allocations{0};
 }
 void* operator new(std::size_t n) {
@@ -63,11 +65,6 @@ using ase::sim::Simulator;
 
 constexpr double kDeg = M_PI / 180.0;
 constexpr double kTick = 1.0 / 2500.0;
-
-const ase::AeroelasticModel& model1() {
-    static const ase::AeroelasticModel m(ase::load_model(ase_test::model1_path()));
-    return m;
-}
 
 SimOptions plant_options(double delta_deg, Recording::Kind rec = Recording::Kind::Full,
                          std::size_t n = 1) {
@@ -183,6 +180,56 @@ TEST(SimRealtime, NoAllocationInPlantTicksOnTravelStops) {
     // The ticks did meet both stops.
     EXPECT_GT(on_fin, 100);
     EXPECT_GT(on_shaft, 100);
+    EXPECT_EQ(sim.stats().matrix_exponentials, 0);
+}
+
+// Every fault kind switching on and off between jittered ticks (the tick split at each
+// edge, the condition's prepared propagators, the sensor faults' frozen/held values and
+// the burst's Gaussian draws) allocates nothing either.
+TEST(SimRealtime, NoAllocationInPlantTicksWithFaults) {
+    using K = ase::sim::Fault::Kind;
+    const auto f = [](K k, double a, double b, double v = 0) {
+        ase::sim::Fault x;
+        x.kind = k;
+        x.start = a;
+        x.end = b;
+        x.value = v;
+        return x;
+    };
+    SimOptions o = plant_options(0.2, Recording::Kind::Ring, 256);
+    o.sensor.quantise = true;
+    o.faults = {f(K::CurrentLoss, 0.50013, 1.0), f(K::StuckCurrent, 1.20007, 1.5),
+                f(K::TorqueConstant, 1.6, 2.50021, 0.7), f(K::JammedShaft, 2.60009, 3.0),
+                f(K::SensorStuck, 0.3, 0.6), f(K::SensorHold, 0.7, 1.0, 0.005),
+                f(K::SensorDropout, 1.1, 1.2), f(K::SensorBias, 1.3, 1.4, 0.01),
+                f(K::SensorNoiseBurst, 1.5, 3.5, 0.001)};
+    Simulator sim(model1(), o);
+    const ase::Actuator& act = model1().data().actuator;
+    const double imax = act.T_peak / act.k_T;
+    const std::size_t i_cur = sim.input_index("current");
+    const std::size_t n_out = sim.output_names().size();
+    const std::size_t o_cur = sim.output_index("current"), o_th = sim.output_index("theta");
+    std::vector<double> y(n_out);
+    sim.prepare();
+    long lost = 0, jammed = 0;
+    double theta_jam = NAN;
+    const auto ticks = jittered_ticks(10000, 13);
+    const long before = g_allocations.load();
+    for (const double t : ticks) {
+        sim.set_input(i_cur, drive(sim.time(), imax));
+        sim.advance_to(t);
+        sim.read_outputs(y.data(), n_out);
+        lost += t > 0.51 && t < 0.99 && y[o_cur] == 0.0;
+        if (t > 2.61 && t < 2.99) {
+            if (std::isnan(theta_jam)) theta_jam = y[o_th];
+            jammed += std::abs(y[o_th] - theta_jam) <= 1e-12 * std::abs(theta_jam);
+        }
+    }
+    EXPECT_EQ(g_allocations.load() - before, 0);
+    // The faults did act: no current in the loss window, the shaft held in the jam.
+    EXPECT_GT(lost, 1000);
+    EXPECT_GT(jammed, 800);
+    EXPECT_GT(sim.stats().events, 50);  // freeplay contacts (fewer while the EMA is off)
     EXPECT_EQ(sim.stats().matrix_exponentials, 0);
 }
 

@@ -14,6 +14,9 @@
 
 namespace {
 
+using ase_test::model1;
+using ase_test::index_of;
+
 using ase::sim::Integrator;
 using ase::sim::Loop;
 using ase::sim::SimOptions;
@@ -21,17 +24,6 @@ using ase::sim::Simulator;
 using ase::sim::TravelStop;
 
 constexpr double kDeg = M_PI / 180.0;
-
-const ase::AeroelasticModel& model1() {
-    static const ase::AeroelasticModel m(ase::load_model(ase_test::model1_path()));
-    return m;
-}
-
-std::size_t index_of(const std::vector<std::string>& names, const std::string& name) {
-    const auto it = std::find(names.begin(), names.end(), name);
-    EXPECT_NE(it, names.end()) << name;
-    return static_cast<std::size_t>(it - names.begin());
-}
 
 // Velocity ratio of a rebound on a Kelvin–Voigt contact (stiffness k, damper c = 2ζ√(kJ))
 // whose force is clipped at zero (the separated mode): the free response

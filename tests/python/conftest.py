@@ -21,6 +21,21 @@ def case1_design():
     return case, design_controller(case)
 
 
+@pytest.fixture(scope="session")
+def case1(case1_design):
+    """``(case, reduced controller)`` of :func:`case1_design`: what the simulations run."""
+    case, design = case1_design
+    return case, design.reduced
+
+
+@pytest.fixture(scope="session")
+def controller_file(case1, tmp_path_factory):
+    """Case 1's reduced controller saved as a controller file (K1.reduced.json)."""
+    p = tmp_path_factory.mktemp("case1") / "K1.reduced.json"
+    case1[1].save(p)
+    return p
+
+
 @pytest.fixture
 def model1_path():
     return MODELS / "model1.toml"

@@ -54,6 +54,11 @@ def test_case_report_contents(case1):
     assert [w["code"] for w in saved["warnings"]] == ["incompressible-mach"]
     assert "## Warnings" in (out / "report.md").read_text()
     assert all(not v["cached"] for v in s["stages"].values())
+    # the aerodynamic-model error stage: its route check and its table in the report
+    ae = s["aero_error"]
+    assert [f["order"] for f in ae["fits"]] == list(QUICK.aero_fit_orders)
+    assert ae["route_check"]["agree"] and ae["exact"]["q_upper"] is not None
+    assert "## Aerodynamic-model errors" in (out / "report.md").read_text()
     d, a = s["design"], s["analysis"]
     assert d["reduced_states"] == 14 and d["reduced_closed_loop_stable"]
     # the three independent routes to the limits, as collected by the runner
@@ -196,5 +201,7 @@ def test_reproduce_quick_all_cases_independent_of_jobs(tmp_path):
     assert _numbers(ser["cases"]) == _numbers([r for r in par["cases"] if r["case"] in (1, 10)])
     text = (tmp_path / "par" / "report.md").read_text()
     assert "## Linear stability" in text and "## Nonlinear behaviour" in text
+    assert "## Aerodynamic-model errors" in text and "### Case 13" in text
+    assert "DISAGREE" not in text   # neither the three routes nor the frequency route
     assert (tmp_path / "par" / "case13" / "report.html").is_file()
     assert len(list((tmp_path / "par").glob("envelopes_*.png"))) == 3

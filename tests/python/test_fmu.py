@@ -127,6 +127,53 @@ def test_closed_loop_fmu_reproduces_asecli_simulate_case(closed, cli, tmp_path):
     assert got.frequency_hz == pytest.approx(want["frequency_hz"], rel=1e-3)
 
 
+def test_fault_slots_reproduce_asecli_simulate_with_the_same_faults(closed, cli, tmp_path):
+    """Case 1's closed-loop FMU with a current loss and an encoder bias set in its fault
+    slots (kind codes 6 and 4) equals ``asecli simulate --case 1 --fault ...``: the same
+    history, no current over the loss window."""
+    from fmpy import simulate_fmu
+    from fmpy.model_description import read_model_description
+
+    fmu, k = closed
+    by = {v.name: v for v in read_model_description(str(fmu)).modelVariables}
+    for n in (1, 2):
+        for field in ("kind", "start", "end", "value"):
+            assert float(by[f"fault{n}_{field}"].start) == 0.0  # empty slots by default
+    amp, t_end = np.radians(1.0), 1.2
+    cmd = np.array([(0.0, amp), (t_end, amp)], dtype=[("time", float), ("command", float)])
+    r = simulate_fmu(str(fmu), stop_time=t_end, output_interval=STEP, step_size=STEP,
+                     input=cmd, output=["alpha", "current"],
+                     start_values={"fault1_kind": 6, "fault1_start": 0.5, "fault1_end": 0.8,
+                                   "fault2_kind": 4, "fault2_start": 0.2, "fault2_end": 0.6,
+                                   "fault2_value": 0.05})
+    csv = tmp_path / "faults.csv"
+    ref = cli("simulate", "--case", 1, "--controller", k, "--freeplay-deg", 0.05, "--t-end",
+              t_end, "--fault", "current_loss:0.5:0.8", "--fault", "bias:0.2:0.6:0.05",
+              "--no-sensitivity", "--csv", csv)
+    assert ref.returncode == 0, ref.stderr
+    hist = np.genfromtxt(csv, delimiter=",", names=True)
+    assert len(hist) == len(r)
+    alpha = np.radians(hist["alpha_deg"])
+    assert np.max(np.abs(r["alpha"] - alpha)) < 1e-7 * np.max(np.abs(alpha))
+    lost = (r["time"] > 0.5 + STEP / 2) & (r["time"] < 0.8 - STEP / 2)
+    assert lost.sum() > 500 and np.all(r["current"][lost] == 0.0)
+    assert np.abs(r["current"][~lost]).max() > 0
+    # The same run without the faults differs: the faults acted in both.
+    free = simulate_fmu(str(fmu), stop_time=t_end, output_interval=STEP, step_size=STEP,
+                        input=cmd, output=["alpha"])
+    assert np.max(np.abs(free["alpha"] - r["alpha"])) > 1e-3 * np.max(np.abs(alpha))
+
+
+def test_bad_fault_slot_fails_initialisation(closed, capfd):
+    """An unknown kind code fails the initialisation; the FMU's log names the parameter."""
+    from fmpy import simulate_fmu
+
+    with pytest.raises(Exception, match="fmi2ExitInitializationMode"):
+        simulate_fmu(str(closed[0]), stop_time=0.01, step_size=STEP,
+                     start_values={"fault1_kind": 12})
+    assert "fault1_kind = 12: must be an integer 0..9" in capfd.readouterr().out
+
+
 def test_runs_where_asecli_is_not_installed(ae_fmu, tmp_path):
     """A fresh interpreter that cannot import asecli, in an empty folder, with no
     ASE_DATA_DIR or library path: the FMU runs from its own files."""

@@ -96,7 +96,7 @@ def test_concurrent_runs_on_one_cache_agree_and_leave_valid_entries(reference):
     first = _results(outs[0])
     assert all(_results(o) == first for o in outs[1:])
     names = sorted(e.parent.name for e in _entries(cache) if not e.name.startswith("."))
-    assert names == ["analysis", "design", "simulations"]
+    assert names == ["aero_error", "analysis", "design", "simulations"]
     _assert_all_valid(cache)
 
 

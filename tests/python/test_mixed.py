@@ -2,11 +2,10 @@
 designs (SB10AD, SB10HD) with one objective switched off, the trade-off curve, the
 certificate re-check by the independent norm routes, and the case-file keys and CLI.
 
-The plant is a seeded 4-state generalised plant with nonsingular Riccati solutions (see
-docs/mixed.md, "Validation" and "Limits": on the bundled ASE case plants the LMI
-optimum is not attained — the command is measured noise-free, so the filtering problem
-is singular — and Clarabel stops a few per cent above it). Each solve takes about a
-second.
+Most tests use a seeded 4-state generalised plant with nonsingular Riccati solutions;
+each solve takes about a second. The last ones use case 1's plant, singular as it
+stands (docs/mixed.md, "Singular plants"): its structural part and its regularisation
+are checked, and the H2 design on it against SB10HD (marked slow).
 """
 from __future__ import annotations
 
@@ -52,17 +51,19 @@ def plant():
     return _plant()
 
 
-def _recheck(P, r):
+def _recheck(P, r, nmeas=1, ncon=1):
     """The controller's loop rebuilt here and its channel norms recomputed (AB13DD
     checked by the σ̄ sweep; the Gramian), against the result and the LMI bounds."""
-    cl = closed_loop(P, r.controller, 1, 1)
+    cl = closed_loop(P, r.controller, nmeas, ncon)
     assert np.max(np.linalg.eigvals(cl.A).real) < 0
     if r.gamma_bound is not None:
         g = hinf_norm(_sub(cl, *r.hinf_channel))
         assert g == pytest.approx(r.gamma_inf, rel=1e-6)
         assert g <= r.gamma_bound * (1 + r.cert_rtol)
     if r.h2_bound is not None:
-        h = h2_norm(_sub(cl, *r.h2_channel))
+        # the strictly proper part: the plant's own feedthrough D11 is set aside
+        sub = _sub(cl, *r.h2_channel)
+        h = h2_norm(sub, feedthrough=_sub(P, *r.h2_channel).D)
         assert np.isfinite(h) and h == pytest.approx(r.h2_norm, rel=1e-9)
         assert h <= r.h2_bound * (1 + r.cert_rtol)
 
@@ -229,3 +230,109 @@ def test_cli_objective_replaces_the_case_type(cli, tmp_path):
     assert d["closed_loop_hinf_norm"] == pytest.approx(d["gamma"], rel=1e-5)
     assert d["gamma_inf"] >= d["closed_loop_hinf_norm"]
     assert d["gamma_inf"] == pytest.approx(d["gamma"], rel=1e-5)
+
+
+# --------------------------------------------------------------- the case plants
+# Case 1's generalised plant (Model 1, q-method, 18 states) is singular for the LMIs
+# (docs/mixed.md, "Singular plants"): structural_part drops the states a channel
+# never sees, regularised_plant adds calibrated inputs/outputs where the channel's LQG
+# Riccati solutions are singular.
+
+PERF = (("d_F", "d_M", "d_n", "d_cmd"), ("e_per", "e_act"))
+ROBUST = (("w_q1", "w_q2", "w_s"), ("z_q1", "z_q2", "z_s"))
+
+
+@pytest.fixture(scope="module")
+def case1_plant():
+    from asecli.io.cases import bundled_case, load_case
+
+    return load_case(bundled_case(1)).plant().P
+
+
+def _channel_plant(P, channel):
+    """P with only ``channel``'s inputs and outputs (and u, y): what SB10AD/SB10HD
+    design for that channel alone."""
+    import control as ct
+
+    ins, outs = list(channel[0]) + ["u"], list(channel[1]) + ["theta_cmd", "alpha_meas"]
+    cols = [list(P.input_labels).index(s) for s in ins]
+    rows = [list(P.output_labels).index(s) for s in outs]
+    return ct.ss(P.A, P.B[:, cols], P.C[rows], P.D[np.ix_(rows, cols)], inputs=ins,
+                 outputs=outs, states=P.state_labels)
+
+
+def test_structural_part_is_exact(case1_plant):
+    """The performance channel's part of case 1 drops exactly the states of W_q2 and
+    W_s2 (driven only by the δq and sensor channels) and has the full plant's
+    frequency response on every kept input/output pair."""
+    from asecli.lti.freqresp import freqresp
+    from asecli.synthesis.mixed import structural_part
+
+    P = case1_plant
+    part = structural_part(P, 2, 1, h2_channel=PERF)
+    dropped = set(P.state_labels) - set(part.state_labels)
+    assert dropped == {"W_q2_h_x0", "W_q2_alpha_x0", "W_s2_x0"}
+    full = _channel_plant(P, PERF)
+    omega = np.geomspace(1e-2, 1e5, 40)
+    G, Gp = freqresp(full, omega), freqresp(part, omega)
+    assert np.all(np.isfinite(G)) and np.abs(G).max() > 0
+    np.testing.assert_allclose(Gp, G, rtol=1e-9, atol=1e-12 * np.abs(G).max())
+    # both channels together need every state
+    both = structural_part(P, 2, 1, hinf_channel=ROBUST, h2_channel=PERF)
+    assert list(both.state_labels) == list(P.state_labels)
+
+
+def test_regularisation_is_a_small_sub_block(case1_plant):
+    """regularised_plant keeps A, B2, C2 and the channel as a sub-block, makes the
+    channel's LQG Riccati solutions nonsingular, and moves its Riccati optima (SB10HD,
+    SB10AD on the channel alone) by little: measured +8e-6 (H2) on case 1."""
+    from asecli.synthesis.mixed import (REG_EPS, REG_NULL, _lqg, _scale, channel_indices,
+                                        regularised_plant, structural_part)
+    from asecli.synthesis.riccati import _partition
+
+    P = structural_part(case1_plant, 2, 1, h2_channel=PERF)
+    Pr, _, ch = regularised_plant(P, 2, 1, h2_channel=PERF)
+    extra_w, extra_z = len(ch[0]) - len(PERF[0]), len(ch[1]) - len(PERF[1])
+    assert extra_w > 0 and extra_z > 0           # the channel was singular
+    b, br = _partition(P, 2, 1), _partition(Pr, 2, 1)
+    for name in ("A", "B2", "C2", "D22"):
+        np.testing.assert_array_equal(getattr(br, name), getattr(b, name))
+    np.testing.assert_array_equal(br.B1[:, :len(b.w)], b.B1)
+    np.testing.assert_array_equal(br.C1[:len(b.z)], b.C1)
+    np.testing.assert_array_equal(br.D11[:len(b.z), :len(b.w)], b.D11)
+    # the LQG Riccati solutions: singular to rounding on the plant (eigenvalues down to
+    # 1e-17 of the largest), lifted well above rounding (measured 3e-11) on the
+    # regularised plant, whose directions are sized for cost, not for these eigenvalues
+    smallest = {}
+    for label, plant, chan in (("plain", P, PERF), ("regularised", Pr, ch)):
+        _, X2, Y2 = _lqg(_scale(_partition(plant, 2, 1)), channel_indices(plant, 2, 1, *chan))
+        smallest[label] = min(np.linalg.eigvalsh(M).min() / np.linalg.eigvalsh(M).max()
+                              for M in (X2, Y2))
+    assert smallest["plain"] < min(REG_NULL, 1e-15) and smallest["regularised"] > 1e-12, smallest
+    h2 = h2_synthesis(_channel_plant(P, PERF), 2, 1, ignore_d11=True).h2_norm
+    h2r = h2_synthesis(_channel_plant(Pr, ch), 2, 1, ignore_d11=True).h2_norm
+    # never below (a sub-block), and the calibrated directions cost ~ (number of them) ε²
+    assert h2 * (1 - 1e-9) <= h2r <= h2 * (1 + (extra_w + extra_z) * REG_EPS ** 2)
+
+
+@pytest.mark.slow
+def test_case1_h2_alone_equals_sb10hd(case1_plant):
+    """Case 1, H∞ part off, every channel in H2 (the case's own channels, SB10HD with
+    D11 set aside as the H2 design does): the LMI controller's H2 norm, recomputed on
+    the plant, is SB10HD's optimum within 1 %, on the regularised plant and on the
+    plant itself (measured +0.03 %)."""
+    from asecli.synthesis.mixed import regularised_plant
+
+    P = case1_plant
+    nw, nz = P.ninputs - 1, P.noutputs - 2
+    ALL = (tuple(P.input_labels[:nw]), tuple(P.output_labels[:nz]))
+    Pr, _, ch = regularised_plant(P, 2, 1, h2_channel=ALL)
+    opt = h2_synthesis(P, 2, 1, ignore_d11=True).h2_norm
+    opt_reg = h2_synthesis(_channel_plant(Pr, ch), 2, 1, ignore_d11=True).h2_norm
+    r = mixed_synthesis(P, 2, 1, h2_channel=ALL)
+    assert r.h2_norm is not None and r.gamma_inf is None
+    assert r.solver["lmi_states"] == P.nstates and r.regularisation > 0
+    assert r.h2_norm >= opt * (1 - 1e-6)          # SB10HD's is the optimum
+    assert r.h2_norm == pytest.approx(opt_reg, rel=0.01)
+    assert r.h2_norm == pytest.approx(opt, rel=0.01)
+    _recheck(P, r, 2, 1)

@@ -24,19 +24,6 @@ def m1():
     return asecli.load_model(MODELS / "model1.toml")
 
 
-@pytest.fixture(scope="module")
-def case1(case1_design):
-    case, design = case1_design
-    return case, design.reduced
-
-
-@pytest.fixture(scope="module")
-def controller_file(case1, tmp_path_factory):
-    p = tmp_path_factory.mktemp("sim") / "K1.reduced.json"
-    case1[1].save(p)
-    return p
-
-
 # --- integrators -------------------------------------------------------------------
 def test_cvode_matches_scipy_solve_ivp(m1):
     """2 s of the freeplay run (≈ 25 contact events): CVODE vs solve_ivp BDF with event

@@ -101,6 +101,32 @@ AeroOperator aero_operator(const Structure& s, Regime regime, double U) {
                        "selects the indicial set or piston theory for the flight Mach");
 }
 
+AeroOperator wagner_operator(const Structure& s, const ExponentialSum& wagner, double U) {
+    require(std::isfinite(U) && U > 0, "speed [m/s]", U, "> 0");
+    wagner.check("Wagner function");
+    const Incompressible p = incompressible(s, U);
+    const double r = U / s.b;
+    // C w = φ(0) w − Σ b_i β_i (U/b) x_i with x_i' = −β_i (U/b) x_i + w (as indicial_operator).
+    const double phi0 = wagner.initial_value();
+    AeroOperator op;
+    op.Mq = p.apparent_mass;
+    op.Cq = p.apparent_damping - phi0 * p.circulation * p.wv;
+    op.Kq = -phi0 * p.circulation * p.wx;
+    const auto n = static_cast<Eigen::Index>(wagner.terms());
+    op.Eq.resize(2, n);
+    op.Aa = Eigen::MatrixXd::Zero(n, n);
+    op.Ba = Eigen::MatrixXd::Ones(n, 1);
+    for (Eigen::Index i = 0; i < n; ++i) {
+        const double beta = wagner.beta[static_cast<std::size_t>(i)];
+        op.Eq.col(i) = -p.circulation * (wagner.b[static_cast<std::size_t>(i)] * beta * r);
+        op.Aa(i, i) = -beta * r;
+        op.lag_names.push_back("x_aero" + std::to_string(i + 1));
+    }
+    op.Wx = p.wx;
+    op.Wv = p.wv;
+    return op;
+}
+
 namespace {
 
 // Generalised-force directions [-L, M_ea] per unit q of the two indicial terms:

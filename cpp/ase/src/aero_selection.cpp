@@ -12,6 +12,7 @@
 
 #include "ase/errors.hpp"
 #include "ase/subsonic.hpp"
+#include "ase/theodorsen.hpp"
 
 // The install layout, relative: from the bin/ and lib/ folders to share/ase/aero (set by
 // cpp/ase/CMakeLists.txt from GNUInstallDirs; these defaults match its defaults).
@@ -117,7 +118,11 @@ void select_supersonic(AeroSelection& sel, const ModelData& data) {
 std::string AeroSelection::description() const {
     std::ostringstream d;
     if (!indicial() && regime != Regime::Piston) {
-        d << to_string(regime) << " (Theodorsen/Jones)";
+        if (wagner)
+            d << to_string(regime) << " (Wagner's function fitted to " << terms
+              << " exponentials)";
+        else
+            d << to_string(regime) << " (Theodorsen/Jones)";
         return d.str();
     }
     if (regime == Regime::Piston) {
@@ -216,6 +221,13 @@ AeroSelection select_aero(const ModelData& data, double mach) {
     if (data.regime != Regime::Compressible && data.regime != Regime::Piston) {
         sel.source = "theodorsen";
         sel.realisation = "exact";
+        if (data.regime == Regime::Incompressible && data.aero.fit == "reduced") {
+            const ExponentialFit fit = wagner_fit(data.aero.fit_terms);
+            sel.wagner = fit.fit;
+            sel.realisation = "reduced";
+            sel.terms = data.aero.fit_terms;
+            sel.residuals = {{"phi_wagner", fit.residual}};
+        }
         return sel;
     }
     if (!std::isfinite(mach) || mach <= 0)

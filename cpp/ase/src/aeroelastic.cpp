@@ -121,6 +121,9 @@ AeroOperator AeroelasticModel::aero(double speed) const {
             return indicial_operator(structure(), selection_->state_space, speed);
         case Regime::Piston:
             return piston_operator(structure(), selection_->mach, speed);
+        case Regime::Incompressible:
+            if (selection_->wagner) return wagner_operator(structure(), *selection_->wagner, speed);
+            [[fallthrough]];
         default:
             return aero_operator(structure(), data_.regime, speed);
     }

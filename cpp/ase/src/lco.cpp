@@ -75,6 +75,7 @@ KeqScan DescribingFunctionLco::scan(int points) const {
 
 std::vector<LcoCrossing> DescribingFunctionLco::crossings(int points, double tol) const {
     require(points >= 2, "scan points", points, ">= 2");
+    require(std::isfinite(tol) && tol > 0, "bisection tolerance", tol, "finite and > 0");
     const double k_full = model_.structure().k_alpha;
     std::vector<LcoCrossing> out;
     double kp = 0.0, fp = max_real(0.0);
@@ -83,7 +84,9 @@ std::vector<LcoCrossing> DescribingFunctionLco::crossings(int points, double tol
         const double f = max_real(k);
         if ((f >= 0) != (fp >= 0)) {
             double a = kp, b = k, fa = fp;
-            while (b - a > tol * k_full) {
+            // Bounded: a tolerance below the float spacing at the crossing would never be
+            // met (200 halvings reach it from any bracket of the scan).
+            for (int it = 0; it < 200 && b - a > tol * k_full; ++it) {
                 const double m = 0.5 * (a + b);
                 const double fm = max_real(m);
                 if ((fm >= 0) == (fa >= 0)) { a = m; fa = fm; } else { b = m; }

@@ -21,8 +21,9 @@ const ModelSchema& model_schema() {
             {"flight", true,
              "Flight point: ISA altitude and Mach, or speed and density."},
             {"aero", false,
-             "Options of the compressible aerodynamics; see 'Compressible aerodynamics by "
-             "Mach' in docs/user-guide.md."},
+             "Options of the compressible aerodynamics (see 'Compressible aerodynamics by "
+             "Mach' in docs/user-guide.md); fit and fit_terms also refit the incompressible "
+             "regime's Wagner function."},
         },
         {
             {"model", "name", "string", "-", "any text", "required",
@@ -108,9 +109,12 @@ const ModelSchema& model_schema() {
              "auto | mazelsky-drischler | generic-subsonic | supersonic-linear | file:PATH",
              "optional (default auto)", "Indicial-function data of the compressible regime."},
             {"aero", "fit", "string", "-", "exact | reduced", "optional (default exact)",
-             "exact realises every tabulated term; reduced refits to fit_terms exponentials."},
+             "exact realises every tabulated term; reduced refits to fit_terms exponentials. "
+             "Regime incompressible: exact is Jones' two-term approximation, reduced a "
+             "least-squares fit of Wagner's function (the fits of docs/aero-error.md)."},
             {"aero", "fit_terms", "integer", "-", "in [1, 8]", "optional (default 3)",
-             "Exponential terms per indicial function of a fit."},
+             "Exponential terms per indicial function of a fit (of Wagner's function for the "
+             "incompressible regime; at least 2 for the supersonic fit)."},
             {"aero", "corrected_m4", "boolean", "-", "true | false",
              "optional (default false)",
              "Replace the published M 0.5 pitch-rate moment row by its corrected form."},

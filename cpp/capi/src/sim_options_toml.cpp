@@ -31,8 +31,10 @@ const std::vector<std::pair<std::string, std::vector<std::string>>>& schema() {
         {"",
          {"loop", "integrator", "speed", "q", "output_rate", "freeplay_deg", "restitution",
           "saturate", "controller", "controller_form", "sensor", "cvode", "limiter",
-          "recording", "stops"}},
+          "recording", "stops", "faults"}},
         {"stops", {"fin_deg", "shaft_deg", "stiffness", "restitution"}},
+        // [[faults]]: one table per fault; the value key is the one of its kind.
+        {"faults", {"kind", "start", "end", "period", "bias_deg", "rms_deg", "factor"}},
         {"sensor", {"quantise", "noise_lsb", "resolution_deg", "seed", "hold_time"}},
         {"cvode", {"rtol", "atol", "max_steps", "max_step"}},
         {"limiter", {"max_amplitude_deg", "max_rate_deg_s"}},
@@ -50,8 +52,10 @@ const std::vector<std::string>& keys_of(const std::string& table) {
 // Typed reads of one table with the model files' error style: "<source>: [table] key ...".
 class Reader {
 public:
-    Reader(const toml::table* t, std::string source, std::string table)
-        : t_(t), source_(std::move(source)), table_(std::move(table)) {
+    // `label`: the table as messages name it (default "[table]").
+    Reader(const toml::table* t, std::string source, std::string table, std::string label = "")
+        : t_(t), source_(std::move(source)), table_(std::move(table)),
+          label_(label.empty() ? (table_.empty() ? "" : "[" + table_ + "]") : std::move(label)) {
         if (!t_) return;
         const auto& known = keys_of(table_);
         for (const auto& [k, v] : *t_) {
@@ -116,14 +120,67 @@ public:
         }
     }
     [[noreturn]] void fail(const std::string& what) const {
-        throw InvalidInput(source_ + ": " + (table_.empty() ? "" : "[" + table_ + "] ") + what);
+        throw InvalidInput(source_ + ": " + (label_.empty() ? "" : label_ + " ") + what);
     }
 
 private:
     const toml::node* get(const std::string& key) const { return t_ ? t_->get(key) : nullptr; }
     const toml::table* t_;
-    std::string source_, table_;
+    std::string source_, table_, label_;
 };
+
+// The [[faults]] tables (docs/c-api.md; docs/simulation.md: Faults): kind, start [s],
+// end [s] (absent = permanent) and the value key of the kind, angles in degrees.
+void read_faults(const toml::table& root, const Reader& top, const std::string& source,
+                 sim::SimOptions& o) {
+    const toml::node* node = root.get("faults");
+    if (!node) return;
+    const toml::array* list = node->as_array();
+    if (!list) top.fail("faults must be an array of tables ([[faults]])");
+    using K = sim::Fault::Kind;
+    for (std::size_t i = 0; i < list->size(); ++i) {
+        const std::string label = "[[faults]] #" + std::to_string(i + 1);
+        const toml::table* t = list->get(i)->as_table();
+        if (!t) top.fail(label + " must be a table");
+        const Reader r(t, source, "faults", label);
+        if (!r.has("kind")) r.fail("needs kind");
+        sim::Fault f;
+        try {
+            f.kind = sim::fault_kind(r.text("kind", ""));
+        } catch (const InvalidInput& e) {
+            r.fail(e.what());
+        }
+        if (!r.has("start")) r.fail("needs start [s]");
+        f.start = r.number("start", 0.0);
+        r.require(std::isfinite(f.start) && f.start >= 0, "start [s]", f.start, ">= 0");
+        f.end = r.number("end", INFINITY);
+        r.require(!std::isnan(f.end) && f.end > f.start, "end [s]", f.end,
+                  "> start (absent = permanent)");
+        const char* key = f.kind == K::SensorHold         ? "period"
+                          : f.kind == K::SensorBias       ? "bias_deg"
+                          : f.kind == K::SensorNoiseBurst ? "rms_deg"
+                          : f.kind == K::TorqueConstant   ? "factor"
+                                                          : nullptr;
+        for (const char* k : {"period", "bias_deg", "rms_deg", "factor"})
+            if (r.has(k) && (!key || std::string(k) != key))
+                r.fail(std::string(k) + " is not a parameter of " + to_string(f.kind) +
+                       (key ? std::string(" (it takes ") + key + ")" : " (it takes none)"));
+        if (key) {
+            if (!r.has(key)) r.fail(to_string(f.kind) + " needs " + key);
+            const double v = r.number(key, 0.0);
+            const bool deg = f.kind == K::SensorBias || f.kind == K::SensorNoiseBurst;
+            r.require(std::isfinite(v) && (f.kind == K::SensorBias || v >= 0) &&
+                          (f.kind != K::SensorHold || v > 0),
+                      key, v,
+                      f.kind == K::SensorBias ? "finite" : f.kind == K::SensorHold ? "> 0" : ">= 0");
+            f.value = deg ? v * kDeg : v;
+        }
+        if (!f.is_sensor() && o.loop == sim::Loop::Aeroelastic)
+            r.fail(to_string(f.kind) + ": loop = 'aeroelastic' grounds the shaft (no actuator); "
+                   "actuator faults need loop = 'plant' or 'closed'");
+        o.faults.push_back(f);
+    }
+}
 
 sim::Loop loop_of(const std::string& s) {
     if (s == "plant") return sim::Loop::Plant;
@@ -254,6 +311,7 @@ sim::SimOptions parse_sim_options(const std::string& text, const std::string& so
     re.require(n >= 1, "n", static_cast<double>(n), ">= 1");
     o.recording.n = static_cast<std::size_t>(n);
 
+    read_faults(root, top, source, o);
     o.validate();
     return o;
 }

@@ -18,8 +18,20 @@ enum Parameter {
     kShaftStopDeg,
     kStopStiffness,
     kStopRestitution,
+    // Fault slots (docs/fmu.md): kind code, start, end, value of each.
+    kFault1Kind,
+    kFault1Start,
+    kFault1End,
+    kFault1Value,
+    kFault2Kind,
+    kFault2Start,
+    kFault2End,
+    kFault2Value,
     kParameterCount
 };
+
+// Fault slots: kFault1Kind + kFaultStride * slot.
+inline constexpr int kFaultSlots = 2, kFaultStride = 4;
 
 struct ParameterInfo {
     const char* name;
@@ -38,10 +50,21 @@ inline constexpr ParameterInfo kParameters[kParameterCount] = {
     {"shaft_stop_deg", "deg", "output shaft travel stop at +-this (plant, closed); 0 = none"},
     {"stop_stiffness", "N.m/rad", "travel stop stiffness; 0 = 100 k_alpha"},
     {"stop_restitution", "1", "travel stop coefficient of restitution in (0, 1]"},
+#define ASE_FMU_FAULT_SLOT(n)                                                                 \
+    {"fault" #n "_kind", "1",                                                                 \
+     "fault kind: 0 none, 1 stuck, 2 hold, 3 dropout, 4 bias, 5 noise_burst, 6 current_loss, " \
+     "7 stuck_current, 8 torque_constant, 9 jammed_shaft"},                                   \
+        {"fault" #n "_start", "s", "fault start"},                                            \
+        {"fault" #n "_end", "s", "fault end; 0 = permanent"},                                 \
+        {"fault" #n "_value", "1",                                                            \
+         "hold: period [s]; bias, noise_burst: bias, RMS [deg]; torque_constant: k_T factor"}
+    ASE_FMU_FAULT_SLOT(1),
+    ASE_FMU_FAULT_SLOT(2),
+#undef ASE_FMU_FAULT_SLOT
 };
 
 // Enumeration parameter `integrator` (items 1 cvode, 2 exact).
-inline constexpr unsigned kIntegratorRef = 10;
+inline constexpr unsigned kIntegratorRef = 50;
 // The parameters' value references (0 .. kParameterCount - 1) end below it.
 static_assert(kParameterCount <= static_cast<int>(kIntegratorRef),
               "parameter value references overlap kIntegratorRef");

@@ -28,6 +28,7 @@
 #include "ase/ase.h"
 #include "ase/atmosphere.hpp"
 #include "ase/errors.hpp"
+#include "ase/sim/simulation.hpp"
 #include "fmi2Functions.h"
 #include "fmu_layout.hpp"
 
@@ -137,6 +138,34 @@ std::string number(double x) {
     return buf;
 }
 
+// The fault slots as an inline array of the options ("faults = [{...}]": the base options
+// may hold tables); kind code 0 = an empty slot.
+std::string faults_text(const double* p) {
+    static const char* const value_key[] = {nullptr, nullptr, "period", nullptr, "bias_deg",
+                                            "rms_deg", nullptr, nullptr, "factor", nullptr};
+    std::string list;
+    for (int s = 0; s < kFaultSlots; ++s) {
+        const double* f = p + kFault1Kind + kFaultStride * s;
+        const double code = f[0];
+        if (code == 0) continue;
+        if (!(code >= 1 && code <= 9 && code == std::floor(code)))
+            throw ase::InvalidInput(std::string(kParameters[kFault1Kind + kFaultStride * s].name) +
+                                    " = " + number(code) + ": must be an integer 0..9");
+        const auto kind = static_cast<ase::sim::Fault::Kind>(static_cast<int>(code) - 1);
+        list += std::string(list.empty() ? "" : ", ") + "{ kind = \"" + ase::sim::to_string(kind) +
+                "\", start = " + number(f[1]);
+        if (f[2] != 0) list += ", end = " + number(f[2]);
+        if (const char* key = value_key[static_cast<int>(code)])
+            list += std::string(", ") + key + " = " + number(f[3]);
+        else if (f[3] != 0)
+            throw ase::InvalidInput(std::string(kParameters[kFault1Value + kFaultStride * s].name) +
+                                    " = " + number(f[3]) + ": " + ase::sim::to_string(kind) +
+                                    " takes no value (0)");
+        list += " }";
+    }
+    return list.empty() ? "" : "faults = [" + list + "]\n";
+}
+
 // The options text of the parameters: (speed, q) as given, else from the ISA at
 // (altitude, mach): speed <= 0 -> mach · a(altitude), q < 0 -> ρ(altitude) U² / 2.
 std::string options_text(const Instance& c) {
@@ -163,6 +192,7 @@ std::string options_text(const Instance& c) {
     t += std::string("integrator = ") +
          (c.integrator == kIntegratorExact ? "\"exact\"" : "\"cvode\"") + "\n";
     if (c.has_controller) t += "controller = " + quoted(c.resources + "/" + kControllerFile) + "\n";
+    t += faults_text(p);
     return t + c.base_options;
 }
 
@@ -174,7 +204,7 @@ fmi2Status build(Instance* c) {
     try {
         text = options_text(*c);
     } catch (const std::exception& e) {
-        log(c, fmi2Error, "logStatusError", "flight condition: %s", e.what());
+        log(c, fmi2Error, "logStatusError", "parameters: %s", e.what());
         c->phase = Phase::Error;
         return fmi2Error;
     }

@@ -187,6 +187,10 @@ public:
         const auto n = A_->rows();
         lu_.resize(n, n);
         piv_.resize(static_cast<std::size_t>(n));
+        fixed_.clear();
+        for (Eigen::Index r = 0; r < n; ++r)
+            if (A_->row(r).isZero(0)) fixed_.push_back(r);
+        fixed_b_.resize(fixed_.size());
         gamma_ = std::numeric_limits<double>::quiet_NaN();
     }
 
@@ -195,6 +199,7 @@ public:
         const Eigen::Index n = lu_.rows();
         if (!(gamma == gamma_) && !factor(gamma)) return false;
         const double* a = lu_.data();  // column-major, a[i + j n]: L below (unit), U on/above
+        for (std::size_t j = 0; j < fixed_.size(); ++j) fixed_b_[j] = b[fixed_[j]];  // (x may be b)
         std::copy(b, b + n, x);
         for (Eigen::Index k = 0; k < n; ++k) {
             std::swap(x[k], x[piv_[static_cast<std::size_t>(k)]]);
@@ -204,6 +209,10 @@ public:
             x[k] /= a[k + k * n];
             for (Eigen::Index i = 0; i < k; ++i) x[i] -= a[i + k * n] * x[k];
         }
+        // A row of I − γ A that is the unit row (no dynamics: a jammed shaft) solves to
+        // b there exactly; pivoting may have mixed rounding into it. (The correction of
+        // a state without dynamics is then exactly 0: it stays put to the bit.)
+        for (std::size_t j = 0; j < fixed_.size(); ++j) x[fixed_[j]] = fixed_b_[j];
         return true;
     }
 
@@ -241,6 +250,8 @@ private:
     const Eigen::MatrixXd* A_ = nullptr;
     Eigen::MatrixXd lu_;
     std::vector<Eigen::Index> piv_;
+    std::vector<Eigen::Index> fixed_;  // rows of A that are zero
+    std::vector<double> fixed_b_;       // b at them (solve)
     double gamma_ = std::numeric_limits<double>::quiet_NaN();  // of lu_; NaN = none
 };
 

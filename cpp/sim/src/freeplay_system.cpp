@@ -86,8 +86,9 @@ double FreeplaySystem::StopLaw::force(const VectorXd& xp, int id) const {
     return k * (y.dot(xp) + (a == 1 ? -limit : limit)) + c * yd.dot(xp);
 }
 
-FreeplaySystem::FreeplaySystem(const AeroelasticModel& model, const SimOptions& options)
-    : opt_(options) {
+FreeplaySystem::FreeplaySystem(const AeroelasticModel& model, const SimOptions& options,
+                               const DriveCondition& drive)
+    : opt_(options), drive_(drive) {
     opt_.validate();
     const ModelData& data = model.data();
     const double U = opt_.speed > 0 ? opt_.speed : data.flight.resolved_speed();
@@ -123,7 +124,11 @@ FreeplaySystem::FreeplaySystem(const AeroelasticModel& model, const SimOptions& 
     }
     cg_ = ca_ - ct_;
     cgd_ = cad_;
-    if (!ae) cgd_(find_name(S_.states, "theta_m_dot")) -= 1.0 / act.N;
+    if (!ae) {
+        motor_angle_ = find_name(S_.states, "theta_m");
+        motor_rate_ = find_name(S_.states, "theta_m_dot");
+        cgd_(motor_rate_) -= 1.0 / act.N;
+    }
 
     // Contact damper from the coefficient of restitution (docs/simulation.md); none for δ = 0.
     const double Ia = data.structure.I_alpha, Jo = act.J_m * act.N * act.N;
@@ -174,6 +179,12 @@ FreeplaySystem::FreeplaySystem(const AeroelasticModel& model, const SimOptions& 
             sat_modes_ = opt_.saturate;
             input_names_.push_back("command");
             input_names_.push_back("alpha_meas_held");
+            // A stuck current replaces the controller's by a held value (the same input
+            // in every fault condition of the run, so the systems share u).
+            if (opt_.has_fault(Fault::Kind::StuckCurrent)) {
+                held_current_ = static_cast<Index>(input_names_.size());
+                input_names_.push_back("current_held");
+            }
             for (Index i = 0; i < nk_; ++i) state_names_.push_back("controller_" + std::to_string(i));
         }
     }
@@ -182,7 +193,8 @@ FreeplaySystem::FreeplaySystem(const AeroelasticModel& model, const SimOptions& 
 
     if (cont_) {
         const Controller& K = opt_.controller;
-        const bool held = opt_.sensor.quantise || opt_.sensor.noise_lsb > 0;
+        const bool held =
+            opt_.sensor.quantise || opt_.sensor.noise_lsb > 0 || opt_.has_sensor_faults();
         const Index nw = static_cast<Index>(K.inputs.size());
         MatrixXd Wz = MatrixXd::Zero(nw, n_), Wu = MatrixXd::Zero(nw, m_);
         for (Index j = 0; j < nw; ++j) {
@@ -212,7 +224,11 @@ RowVectorXd FreeplaySystem::signal_row(const std::string& name) const {
 }
 
 ModeSystem FreeplaySystem::mode(int id) const {
-    const int c = id % kModes, s = (id / kModes) % 3;
+    using Current = DriveCondition::Current;
+    // Without the loop's current (lost or stuck) the saturation state has no meaning.
+    const bool normal = drive_.current == Current::Normal;
+    const int c = id % kModes, s = normal ? (id / kModes) % 3 : 0;
+    const VectorXd bcur = drive_.kt_scale * bcur_;  // current -> rotor, with k_T drift
     ModeSystem M;
     M.A = MatrixXd::Zero(n_, n_);
     M.E = MatrixXd::Zero(n_, m_);
@@ -238,24 +254,36 @@ ModeSystem FreeplaySystem::mode(int id) const {
     M.E.col(0).head(np_) = bF_;
     M.E.col(1).head(np_) = bM_;
     if (opt_.loop == Loop::Plant || (opt_.loop == Loop::ClosedLoop && !cont_)) {
-        M.E.col(2).head(np_) = bcur_;
+        // (Held: the engine holds the frozen value in u.)
+        if (drive_.current != Current::Zero) M.E.col(2).head(np_) = bcur;
     } else if (cont_) {
         const Controller& K = opt_.controller;
         M.A.bottomRows(nk_) = Bk_z_;
         M.A.bottomRightCorner(nk_, nk_) += K.A;
         M.E.bottomRows(nk_) = Bk_u_;
-        if (s == 0) {
-            M.A.topRows(np_) += bcur_ * iz_;
-            M.E.topRows(np_) += bcur_ * iu_;
+        if (!normal) {
+            if (drive_.current == Current::Held) M.E.col(held_current_).head(np_) = bcur;
+        } else if (s == 0) {
+            M.A.topRows(np_) += bcur * iz_;
+            M.E.topRows(np_) += bcur * iu_;
         } else {
-            M.f.head(np_) += bcur_ * ((s == 1 ? 1.0 : -1.0) * tp_ / kt_);
+            M.f.head(np_) += bcur * ((s == 1 ? 1.0 : -1.0) * tp_ / kt_);
+        }
+    }
+    if (drive_.jammed) {
+        // The locked shaft: θ_m and its rate do not change (the jam takes every torque).
+        for (const Index r : {motor_angle_, motor_rate_}) {
+            M.A.row(r).setZero();
+            M.E.row(r).setZero();
+            M.f(r) = 0;
         }
     }
     return M;
 }
 
 std::vector<Guard> FreeplaySystem::guards(int id) const {
-    const int c = id % kModes, s = (id / kModes) % 3;
+    const bool normal = drive_.current == DriveCondition::Current::Normal;
+    const int c = id % kModes, s = normal ? (id / kModes) % 3 : 0;
     std::vector<Guard> g;
     const RowVectorXd zero_u = RowVectorXd::Zero(m_);
     RowVectorXd cg = RowVectorXd::Zero(n_), cgd = RowVectorXd::Zero(n_);
@@ -265,7 +293,7 @@ std::vector<Guard> FreeplaySystem::guards(int id) const {
         g.push_back(Guard{row, e, d, dir, target});
     };
     if (delta_ > 0) contact_guards(c, cg, cgd, delta_, k_, cc_, id - c, 1, zero_u, g);
-    if (cont_ && sat_modes_) {
+    if (cont_ && sat_modes_ && normal) {
         const RowVectorXd tz = kt_ * iz_, tu = kt_ * iu_;
         const int base = id - kModes * s;
         if (s == 0) {
@@ -292,7 +320,7 @@ int FreeplaySystem::initial_mode(const VectorXd& z, const VectorXd& u) const {
     int c = 1;  // δ = 0: the linear spring (contact+ with δ = 0 and no damper)
     if (delta_ > 0) c = contact_state(gap(z), gap_rate(z), delta_, k_, cc_);
     int s = 0;
-    if (cont_ && sat_modes_) {
+    if (cont_ && sat_modes_ && drive_.current == DriveCondition::Current::Normal) {
         const double T = kt_ * (iz_.dot(z) + iu_.dot(u));
         s = T > tp_ ? 1 : (T < -tp_ ? 2 : 0);
     }
@@ -313,7 +341,9 @@ std::vector<int> FreeplaySystem::reachable_modes() const {
     };
     std::vector<int> contact = delta_ > 0 ? states(true, cc_) : std::vector<int>{1};
     const std::vector<int> saturation =
-        cont_ && sat_modes_ ? std::vector<int>{0, 1, 2} : std::vector<int>{0};
+        cont_ && sat_modes_ && drive_.current == DriveCondition::Current::Normal
+            ? std::vector<int>{0, 1, 2}
+            : std::vector<int>{0};
     std::vector<int> ids;
     for (const int b : states(shaft_stop_.on, shaft_stop_.c))
         for (const int a : states(fin_stop_.on, fin_stop_.c))
@@ -348,8 +378,10 @@ double FreeplaySystem::contact_force(const VectorXd& z, int mode) const {
 }
 
 double FreeplaySystem::current(const VectorXd& z, const VectorXd& u, int mode) const {
-    if (opt_.loop == Loop::Aeroelastic) return 0.0;
+    if (opt_.loop == Loop::Aeroelastic || drive_.current == DriveCondition::Current::Zero)
+        return 0.0;
     if (!cont_) return u(2);
+    if (drive_.current == DriveCondition::Current::Held) return u(held_current_);
     const int s = (mode / kModes) % 3;
     if (s == 1) return tp_ / kt_;
     if (s == 2) return -tp_ / kt_;
@@ -366,12 +398,12 @@ FreeplaySystem::Signals FreeplaySystem::signals(const VectorXd& z, const VectorX
     s.gap = cg_.dot(xp);
     s.alpha_dot = cad_.dot(xp);
     s.current = current(z, u, mode);
-    s.torque = kt_ * s.current;
+    s.torque = drive_.kt_scale * kt_ * s.current;
     const double corr = k_ * s.gap - contact_force(z, mode);
     // Through the P inputs [F_ext, M_ext, theta | current]: the correction enters as an
     // extra M_ext and (with the EMA) as −corr/(k_T N) of current.
     Eigen::Vector3d v(u(0), u(1) + corr, 0.0);
-    if (opt_.loop != Loop::Aeroelastic) v(2) = s.current - corr / (kt_ * N_);
+    if (opt_.loop != Loop::Aeroelastic) v(2) = drive_.kt_scale * s.current - corr / (kt_ * N_);
     // The stops' moments enter as the freeplay correction does (none when off).
     if (fin_stop_.on) v(1) += fin_stop_moment(z, mode);
     if (shaft_stop_.on) v(2) += shaft_stop_torque(z, mode) / (kt_ * N_);

@@ -62,6 +62,31 @@ std::string mode_name(int mode) {
     return s;
 }
 
+namespace {
+constexpr std::array<const char*, 9> kFaultNames = {
+    "stuck",        "hold",          "dropout",         "bias",        "noise_burst",
+    "current_loss", "stuck_current", "torque_constant", "jammed_shaft"};
+}  // namespace
+
+std::string to_string(Fault::Kind k) { return kFaultNames[static_cast<std::size_t>(k)]; }
+
+Fault::Kind fault_kind(const std::string& name) {
+    for (std::size_t i = 0; i < kFaultNames.size(); ++i)
+        if (name == kFaultNames[i]) return static_cast<Fault::Kind>(i);
+    std::string all;
+    for (const char* n : kFaultNames) all += (all.empty() ? "" : ", ") + std::string(n);
+    throw InvalidInput("fault kind '" + name + "': must be one of " + all);
+}
+
+bool SimOptions::has_sensor_faults() const {
+    return std::any_of(faults.begin(), faults.end(), [](const Fault& f) { return f.is_sensor(); });
+}
+
+bool SimOptions::has_fault(Fault::Kind kind) const {
+    return std::any_of(faults.begin(), faults.end(),
+                       [kind](const Fault& f) { return f.kind == kind; });
+}
+
 double CommandSignal::evaluate(double t) const {
     switch (kind) {
         case Kind::None: return 0.0;
@@ -205,6 +230,37 @@ void SimOptions::validate() const {
     if (stops.shaft.enabled() && loop == Loop::Aeroelastic)
         throw InvalidInput("stops.shaft: loop = aeroelastic grounds the shaft (theta = 0); a "
                            "shaft stop needs loop = plant or closed-loop");
+    for (std::size_t i = 0; i < faults.size(); ++i) {
+        const Fault& f = faults[i];
+        const std::string n = "faults[" + std::to_string(i) + "] (" + to_string(f.kind) + ").";
+        require(std::isfinite(f.start) && f.start >= 0, n + "start [s]", f.start, "finite and >= 0");
+        require(!std::isnan(f.end) && f.end > f.start, n + "end [s]", f.end,
+                "> start (inf = permanent)");
+        using K = Fault::Kind;
+        switch (f.kind) {
+            case K::SensorHold:
+                require(std::isfinite(f.value) && f.value > 0, n + "value (period) [s]", f.value,
+                        "finite and > 0");
+                break;
+            case K::SensorBias:
+                require(std::isfinite(f.value), n + "value (bias) [rad]", f.value, "finite");
+                break;
+            case K::SensorNoiseBurst:
+                require(std::isfinite(f.value) && f.value >= 0, n + "value (RMS) [rad]", f.value,
+                        "finite and >= 0");
+                break;
+            case K::TorqueConstant:
+                require(std::isfinite(f.value) && f.value >= 0, n + "value (k_T factor)", f.value,
+                        "finite and >= 0");
+                break;
+            default:
+                require(f.value == 0, n + "value", f.value, "0 (this fault takes no value)");
+        }
+        if (!f.is_sensor() && loop == Loop::Aeroelastic)
+            throw InvalidInput(n.substr(0, n.size() - 1) + ": loop = aeroelastic grounds the "
+                               "shaft (no actuator); actuator faults need loop = plant or "
+                               "closed-loop");
+    }
     if (recording.kind == Recording::Kind::EveryNth || recording.kind == Recording::Kind::Ring)
         require(recording.n >= 1, "recording.n", static_cast<double>(recording.n),
                 ">= 1 (the stride of every_nth, the capacity of ring)");
@@ -272,7 +328,9 @@ constexpr std::size_t kOutputs = 12;
 // and integers: a blob is for the same build on the same machine (checkpoint/restore,
 // FMU state), not an archive format.
 constexpr char kBlobMagic[8] = {'A', 'S', 'E', 'S', 'I', 'M', 'S', 'T'};
-constexpr std::uint32_t kBlobVersion = 1;
+// Version 2: the fault state (commanded current, actuator-fault condition, sensor-fault
+// frozen/held values) after the stats.
+constexpr std::uint32_t kBlobVersion = 2;
 constexpr std::size_t kBlobHeader = 8 + 4 + 4 + 8 + 8;  // magic, version, 0, size, checksum
 
 // FNV-1a, 64 bit: detects corruption (not an authenticity check).
@@ -347,6 +405,34 @@ private:
     std::size_t n_, pos_ = 0;
 };
 
+// Tolerance of "at or after" an instant given in seconds (fault edges against the
+// sample and segment grids, which are products k * dt).
+double instant_tol(double t) { return 1e-12 * std::max(1.0, std::abs(t)); }
+
+bool fault_active(const Fault& f, double t) {
+    const double tol = instant_tol(t);
+    return t >= f.start - tol && t < f.end - tol;
+}
+
+// The actuator-fault condition at t (Fault: loss wins over stuck, factors multiply).
+DriveCondition drive_at(const std::vector<Fault>& faults, double t) {
+    DriveCondition c;
+    for (const Fault& f : faults) {
+        if (f.is_sensor() || !(f.start <= t && t < f.end)) continue;
+        switch (f.kind) {
+            case Fault::Kind::CurrentLoss: c.current = DriveCondition::Current::Zero; break;
+            case Fault::Kind::StuckCurrent:
+                if (c.current != DriveCondition::Current::Zero)
+                    c.current = DriveCondition::Current::Held;
+                break;
+            case Fault::Kind::TorqueConstant: c.kt_scale *= f.value; break;
+            case Fault::Kind::JammedShaft: c.jammed = true; break;
+            default: break;
+        }
+    }
+    return c;
+}
+
 std::unique_ptr<detail::SegmentIntegrator> make_integrator(const FreeplaySystem& sys) {
     return sys.options().integrator == Integrator::Cvode
                ? detail::make_cvode_integrator(sys, sys.options().cvode)
@@ -357,11 +443,12 @@ std::unique_ptr<detail::SegmentIntegrator> make_integrator(const FreeplaySystem&
 
 class Engine {
 public:
-    Engine(const AeroelasticModel& model, const SimOptions& options)
-        : model_(model),
-          sys_(std::make_unique<FreeplaySystem>(model, options)),
-          opt_(sys_->options()) {
-        integrator_ = make_integrator(*sys_);
+    Engine(const AeroelasticModel& model, const SimOptions& options) : model_(model) {
+        options.validate();  // (the fault timeline sorts the fault instants: finite ones)
+        build_drive_timeline(options);
+        variants_ = build_variants(options);
+        opt_ = variants_.front().sys->options();
+        activate(0);
         const ModelData& data = model.data();
         speed_ = opt_.speed > 0 ? opt_.speed : data.flight.resolved_speed();
         q_ = std::isnan(opt_.q) ? data.flight.dynamic_pressure() : opt_.q;
@@ -372,7 +459,8 @@ public:
         } else if (sys_->continuous_controller()) {
             ts_ = opt_.sensor.hold_time > 0 ? opt_.sensor.hold_time : dt_out_;
         } else if (opt_.loop != Loop::ClosedLoop &&
-                   (opt_.sensor.quantise || opt_.sensor.noise_lsb > 0)) {
+                   (opt_.sensor.quantise || opt_.sensor.noise_lsb > 0 ||
+                    opt_.has_sensor_faults())) {
             // Open loops with an encoder model: the "sensor" output is the encoder sampled
             // every hold_time (0 = the output interval) and held, as a harness reads it.
             encoder_only_ = true;
@@ -385,6 +473,7 @@ public:
                                " entries: the plant has " +
                                std::to_string(sys_->n_plant_states()) + " states");
         build_controller_inputs();
+        sensor_faults_.assign(opt_.faults.size(), SensorFaultState{});
         const Recording& rec = opt_.recording;
         if (rec.kind == Recording::Kind::Ring) {
             for (auto* c : columns(history_)) c->assign(rec.n, 0.0);
@@ -445,7 +534,7 @@ public:
         if (index < 2)
             u_(static_cast<Eigen::Index>(index)) = v;
         else if (opt_.loop == Loop::Plant)
-            u_(2) = saturate(v);
+            set_current(saturate(v));
         else
             command_set_ = v;
     }
@@ -480,7 +569,7 @@ public:
     }
 
     void prepare() {
-        integrator_->prepare(dt_out_);
+        for (Variant& v : variants_) v.integ->prepare(dt_out_);
         // Output instants per segment: one per output interval of the longest tick seen in
         // practice; a tick spanning more grows this once.
         out_times_.reserve(64);
@@ -506,11 +595,23 @@ public:
         T = snap(T, dt_out_);
         if (ts_ > 0) T = snap(T, ts_);
         while (t_ < T) {
+            // Actuator faults switch the loop first: a stuck current freezes the current
+            // that flowed up to this instant, before a controller sample here changes it.
+            while (next_switch_ < switches_.size() &&
+                   t_ >= switches_[next_switch_].t - instant_tol(switches_[next_switch_].t))
+                enter(switches_[next_switch_++].variant);
             if (ts_ > 0 && sample_index_ * ts_ <= t_ * (1 + 1e-15) + 1e-15) {
                 sample();
                 ++sample_index_;
             }
-            const double seg_end = ts_ > 0 ? std::min(T, sample_index_ * ts_) : T;
+            double seg_end = ts_ > 0 ? std::min(T, sample_index_ * ts_) : T;
+            // The segment ends at the next fault switch exactly (the propagators and the
+            // CVODE restart of the new condition start there); one within rounding of
+            // the segment's end is on the grid (no sliver segment).
+            if (next_switch_ < switches_.size()) {
+                const double sw = switches_[next_switch_].t;
+                if (sw < seg_end - instant_tol(sw)) seg_end = sw;
+            }
             out_times_.clear();
             for (long k = next_out_; k * dt_out_ <= seg_end * (1 + 1e-14); ++k)
                 out_times_.push_back(std::min(k * dt_out_, seg_end));
@@ -544,6 +645,12 @@ public:
             if (k > 0 && (k - 1) * ts_ >= t * (1 - 1e-15) - 1e-15) --k;
             sample_index_ = k;
         }
+        // The actuator-fault condition of t (switches at t itself apply at the next tick).
+        std::size_t k = 0, v = 0;
+        while (k < switches_.size() && switches_[k].t < t - instant_tol(switches_[k].t))
+            v = switches_[k++].variant;
+        next_switch_ = k;
+        enter(v);
     }
 
     Eigen::VectorXd state() const {
@@ -605,6 +712,15 @@ public:
                              stats_.matrix_exponentials})
             w.put(static_cast<std::int64_t>(v));
         w.put(stats_.wall_seconds);
+        w.put(faults_hash());
+        w.put(current_cmd_);
+        w.put(static_cast<std::uint64_t>(active_));
+        w.put(static_cast<std::uint64_t>(next_switch_));
+        for (const SensorFaultState& f : sensor_faults_) {
+            w.put(static_cast<std::uint8_t>(f.on));
+            w.put(f.value);
+            w.put(f.next);
+        }
 
         std::vector<std::uint8_t> blob(kBlobHeader + w.bytes.size());
         std::memcpy(blob.data(), kBlobMagic, 8);
@@ -658,6 +774,18 @@ public:
                         &st.matrix_exponentials})
             *v = static_cast<long>(r.get<std::int64_t>());
         st.wall_seconds = r.get<double>();
+        if (r.get<std::uint64_t>() != faults_hash())
+            throw InvalidInput("state blob: saved from a simulator with other faults");
+        const double current_cmd = r.get<double>();
+        const auto active = r.get<std::uint64_t>(), next_switch = r.get<std::uint64_t>();
+        std::vector<SensorFaultState> sensor_faults(sensor_faults_.size());
+        for (SensorFaultState& f : sensor_faults) {
+            f.on = r.get<std::uint8_t>() != 0;
+            f.value = r.get<double>();
+            f.next = r.get<double>();
+        }
+        if (active >= variants_.size() || next_switch > switches_.size())
+            throw InvalidInput("state blob: inconsistent payload");
         if (!r.done() || rs.fail() || mode < 0 || mode >= kModeCount || !std::isfinite(t) || t < 0 ||
             !(speed > 0) || !(q >= 0))
             throw InvalidInput("state blob: inconsistent payload");
@@ -675,6 +803,10 @@ public:
         next_out_ = next_out;
         rng_ = rng;
         stats_ = st;
+        current_cmd_ = current_cmd;
+        activate(static_cast<std::size_t>(active));
+        next_switch_ = static_cast<std::size_t>(next_switch);
+        sensor_faults_ = sensor_faults;
         truncate_history(t);
     }
 
@@ -691,6 +823,10 @@ public:
         next_out_ = 0;
         rng_.seed(opt_.sensor.seed);
         stats_ = SimStats{};
+        current_cmd_ = 0;
+        activate(0);  // the faults from t = 0 apply at the first tick
+        next_switch_ = 0;
+        std::fill(sensor_faults_.begin(), sensor_faults_.end(), SensorFaultState{});
         if (opt_.recording.kind == Recording::Kind::Ring) {
             ring_pos_ = ring_count_ = event_pos_ = event_count_ = 0;
         } else {
@@ -754,13 +890,14 @@ private:
         SimOptions o = opt_;
         o.speed = speed;
         o.q = q;
-        auto sys = std::make_unique<FreeplaySystem>(model_, o);
-        if (sys->n_states() != sys_->n_states() || sys->state_names() != sys_->state_names())
+        std::vector<Variant> variants = build_variants(o);
+        const FreeplaySystem& sys = *variants.front().sys;
+        if (sys.n_states() != sys_->n_states() || sys.state_names() != sys_->state_names())
             throw std::logic_error("set_flight: the plant's realisation changed with the flight condition");
-        auto integ = make_integrator(*sys);
-        if (prepared_) integ->prepare(dt_out_);
-        integrator_ = std::move(integ);
-        sys_ = std::move(sys);
+        if (prepared_)
+            for (Variant& v : variants) v.integ->prepare(dt_out_);
+        variants_ = std::move(variants);
+        activate(active_);
         opt_ = sys_->options();
         build_controller_inputs();
         speed_ = speed;
@@ -821,6 +958,47 @@ private:
             a += noise(rng_);
         }
         if (opt_.sensor.quantise) a = lsb_ * std::round(a / lsb_);
+        return apply_sensor_faults(a);
+    }
+
+    // The sensor faults active at t_ on the encoder reading a, in list order (Fault).
+    double apply_sensor_faults(double a) {
+        for (std::size_t i = 0; i < opt_.faults.size(); ++i) {
+            const Fault& f = opt_.faults[i];
+            if (!f.is_sensor()) continue;
+            SensorFaultState& st = sensor_faults_[i];
+            if (!fault_active(f, t_)) {
+                st.on = false;
+                continue;
+            }
+            switch (f.kind) {
+                case Fault::Kind::SensorStuck:
+                    if (!st.on) st.value = a;
+                    a = st.value;
+                    break;
+                case Fault::Kind::SensorHold:
+                    if (!st.on || t_ >= st.next - instant_tol(st.next)) {
+                        st.value = a;
+                        // The next refresh: the first instant start + k period after t_.
+                        st.next = f.start +
+                                  f.value * (std::floor((t_ - f.start) / f.value + 1e-9) + 1.0);
+                    }
+                    a = st.value;
+                    break;
+                case Fault::Kind::SensorDropout: a = 0.0; break;
+                case Fault::Kind::SensorBias: a += f.value; break;
+                case Fault::Kind::SensorNoiseBurst:
+                    if (f.value > 0) {
+                        // A fresh distribution per sample: its state is the generator's
+                        // alone, which the state blob carries.
+                        std::normal_distribution<double> noise(0.0, f.value);
+                        a += noise(rng_);
+                    }
+                    break;
+                default: break;
+            }
+            st.on = true;
+        }
         return a;
     }
 
@@ -856,8 +1034,8 @@ private:
             detail::small_product(K.A, xk_.data(), xk_next_.data());
             detail::add_product(K.B, w.data(), xk_next_.data());
             xk_.swap(xk_next_);
-            u_(2) = saturate(i);
-            if (!std::isfinite(u_(2)))
+            set_current(saturate(i));
+            if (!std::isfinite(current_cmd_))
                 throw NumericalError("controller output is not finite at t = " + std::to_string(t_) + " s");
         } else {
             u_(2) = command_;
@@ -965,11 +1143,128 @@ private:
         Eigen::RowVectorXd row;
     };
 
+    // One loop and its integrator per actuator-fault condition of the run (index 0: none).
+    struct Variant {
+        std::unique_ptr<FreeplaySystem> sys;
+        std::unique_ptr<detail::SegmentIntegrator> integ;
+    };
+    // The condition `variant` holds from t on (ascending t).
+    struct DriveSwitch {
+        double t;
+        std::size_t variant;
+    };
+    // A sensor fault's memory: active at the last sample; frozen / held value; next
+    // refresh instant of a hold.
+    struct SensorFaultState {
+        bool on = false;
+        double value = 0, next = 0;
+    };
+
+    // The conditions met (conditions_[0] nominal) and the instants they switch at.
+    void build_drive_timeline(const SimOptions& o) {
+        conditions_ = {DriveCondition{}};
+        switches_.clear();
+        std::vector<double> times;
+        for (const Fault& f : o.faults) {
+            if (f.is_sensor()) continue;
+            times.push_back(f.start);
+            if (std::isfinite(f.end)) times.push_back(f.end);
+        }
+        std::sort(times.begin(), times.end());
+        times.erase(std::unique(times.begin(), times.end()), times.end());
+        std::size_t last = 0;
+        for (const double t : times) {
+            const DriveCondition c = drive_at(o.faults, t);
+            auto it = std::find(conditions_.begin(), conditions_.end(), c);
+            if (it == conditions_.end()) it = conditions_.insert(conditions_.end(), c);
+            const auto v = static_cast<std::size_t>(it - conditions_.begin());
+            if (v != last) switches_.push_back({t, v});
+            last = v;
+        }
+    }
+
+    std::vector<Variant> build_variants(const SimOptions& o) const {
+        std::vector<Variant> vs;
+        for (const DriveCondition& c : conditions_) {
+            Variant v;
+            v.sys = std::make_unique<FreeplaySystem>(model_, o, c);
+            v.integ = make_integrator(*v.sys);
+            vs.push_back(std::move(v));
+        }
+        return vs;
+    }
+
+    void activate(std::size_t v) {
+        active_ = v;
+        sys_ = variants_[v].sys.get();
+        integrator_ = variants_[v].integ.get();
+    }
+
+    bool current_held() const { return sys_->drive().current == DriveCondition::Current::Held; }
+
+    // The current the harness (Loop::Plant) or the discrete controller sets; a stuck
+    // current keeps the held input at its frozen value meanwhile.
+    void set_current(double i) {
+        current_cmd_ = i;
+        if (!current_held()) u_(2) = i;
+    }
+
+    // Switches the loop to condition v at t_ (no allocation): a stuck current freezes
+    // the current flowing now (the old condition's: 0 after a loss), a jam stops the
+    // motor shaft; the saturation digit of the mode follows the new condition.
+    void enter(std::size_t v) {
+        if (v == active_) return;
+        const DriveCondition &from = sys_->drive(), &to = conditions_[v];
+        const bool cont = sys_->continuous_controller();
+        using Current = DriveCondition::Current;
+        if (to.current == Current::Held && from.current != Current::Held) {
+            const double i = sys_->current(z_, u_, mode_);
+            if (cont)
+                u_(variants_[v].sys->held_current_input()) = i;
+            else
+                u_(2) = i;
+        }
+        if (!cont && from.current == Current::Held && to.current != Current::Held)
+            u_(2) = current_cmd_;
+        const bool jam = to.jammed && !from.jammed;
+        if (jam) z_(sys_->motor_rate_state()) = 0.0;
+        activate(v);
+        int next = mode_;
+        if (jam) {
+            next = sys_->initial_mode(z_, u_);  // the contact states see the stopped rotor
+        } else if (cont) {
+            const int s_new = (sys_->initial_mode(z_, u_) / 5) % 3, s_old = (mode_ / 5) % 3;
+            next = mode_ + 5 * (s_new - s_old);
+        }
+        if (next != mode_) {
+            event_sink().push_back({t_, mode_, next});
+            drain_events();
+            ++stats_.events;
+            mode_ = next;
+        }
+    }
+
+    // Identifies the fault list in a state blob.
+    std::uint64_t faults_hash() const {
+        std::uint64_t h = fnv1a(nullptr, 0);
+        for (const Fault& f : opt_.faults) {
+            const double v[4] = {static_cast<double>(f.kind), f.start, f.end, f.value};
+            h = fnv1a(reinterpret_cast<const std::uint8_t*>(v), sizeof v, h);
+        }
+        return h;
+    }
+
     AeroelasticModel model_;  // (set_flight rebuilds the plant from it)
-    std::unique_ptr<FreeplaySystem> sys_;
+    std::vector<DriveCondition> conditions_;
+    std::vector<DriveSwitch> switches_;
+    std::vector<Variant> variants_;            // one per conditions_ entry
+    std::size_t active_ = 0, next_switch_ = 0;  // active condition; next switch to enter
+    const FreeplaySystem* sys_ = nullptr;      // variants_[active_]
+    detail::SegmentIntegrator* integrator_ = nullptr;
     SimOptions opt_;          // = sys_->options()
     std::vector<ControllerInput> k_inputs_;
-    std::unique_ptr<detail::SegmentIntegrator> integrator_;
+    std::vector<SensorFaultState> sensor_faults_;  // one per options fault (sensor ones used)
+    double current_cmd_ = 0;  // current set by the harness / discrete controller [A]
     double speed_ = 0, q_ = 0;  // flight condition [m/s, Pa]
     double dt_out_ = 0, ts_ = 0, lsb_ = 0;
     bool discrete_ = false, prepared_ = false;

@@ -11,10 +11,11 @@ from __future__ import annotations
 
 import sys
 
-from . import campaign, codegen, fmu, openloop, runner, simulate, synthesis
+from . import (aero_error, campaign, codegen, fmu, openloop, runner, scheduling, simulate,
+               synthesis)
 from .common import RAW, Parser, VersionAction, run
 
-GROUPS = (openloop, synthesis, simulate, fmu, codegen, runner, campaign)
+GROUPS = (openloop, synthesis, aero_error, scheduling, simulate, fmu, codegen, runner, campaign)
 
 
 def build_parser() -> Parser:

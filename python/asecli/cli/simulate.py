@@ -18,6 +18,8 @@ EPILOG = examples(
     "--t-end 10",
     "asecli simulate data/cases/case01.toml --controller out/case01/K.reduced.json --command none "
     "--pulse-moment 1",
+    "asecli simulate --case 1 --controller out/case01/K.reduced.json --command none "
+    "--pulse-moment 1 --fault current_loss:0.5:1.5 --fault bias:2:0.1",
     "asecli simulate data/models/model1.toml --lco-sweep 300 700 9 --freeplay-deg "
     f"{degrees(FREEPLAYS_DEG)} --plot a.png") + """
 exit codes: 0 success, 2 bad input, 3 numerical failure (partial CSV/plot/JSON still
@@ -84,6 +86,13 @@ def register(sub):
     g.add_argument("--no-saturation", action="store_true", help="no torque saturation")
     g.add_argument("--continuous", action="store_true",
                    help="continuous controller instead of the discrete (Tustin) one")
+    g.add_argument("--fault", action="append", default=[], metavar="KIND:START[:END][:VALUE]",
+                   help="timed fault, repeatable (END inf = permanent). Sensor (the encoder "
+                        "the controller reads): stuck, dropout (reads 0), hold:..:PERIOD_S, "
+                        "bias:..:DEG, noise_burst:..:RMS_DEG; actuator: current_loss, "
+                        "stuck_current, jammed_shaft, torque_constant:..:FACTOR. E.g. "
+                        "current_loss:0.5, stuck:1:1.2, bias:0.5:2:0.1 (docs/simulation.md: "
+                        "Faults)")
     sm.add_argument("--no-sensitivity", action="store_true",
                     help="skip the 1 %% pulse sensitivity rerun of non-settling runs")
     sm.add_argument("--lco-sweep", nargs=3, type=float, metavar=("LO", "HI", "N"),
@@ -138,6 +147,13 @@ def cmd_simulate(a):
     if a.lco_sweep and stops:
         raise InvalidInput("--fin-stop-deg/--shaft-stop-deg do not combine with --lco-sweep "
                            "(the sweep's amplitudes are of the freeplay LCO without stops)")
+    if a.fault and kind == "model":
+        raise InvalidInput("--fault needs a case: the model run has neither the actuator nor "
+                           "the encoder in its loop (asecli simulate --case N|FILE "
+                           "--controller K.json --fault ...)")
+    if a.fault and a.lco_sweep:
+        raise InvalidInput("--fault does not combine with --lco-sweep (the sweep's amplitudes "
+                           "are of the fault-free LCO)")
     if kind == "model" and a.shaft_stop_deg is not None:
         raise InvalidInput("--shaft-stop-deg needs a case: the model run grounds the shaft "
                            "(theta = 0)")
@@ -201,8 +217,17 @@ def _single_run(a, kind, spec):
                   fin_stop_deg=math.inf if a.fin_stop_deg is None else a.fin_stop_deg,
                   stop_stiffness=a.stop_stiffness, stop_restitution=a.stop_restitution)
     if kind == "case":
+        from ..simulation.faults import parse_fault
+
         common["shaft_stop_deg"] = (math.inf if a.shaft_stop_deg is None
                                     else a.shaft_stop_deg)
+        faults = []
+        for text in a.fault:
+            try:
+                faults.append(parse_fault(text))
+            except InvalidInput as e:
+                raise InvalidInput(f"--{e}") from None  # "--fault 'TEXT': why"
+        common["faults"] = faults
         r = simulate_case(case_arg(spec), a.controller, a.q, command=a.command_kind,
                           command_deg=a.command_deg, command_start=a.command_start,
                           command_ms=a.command_ms, command_hz=a.command_hz,
@@ -248,6 +273,8 @@ def _single_run(a, kind, spec):
                      f"{d['diverged_pitch_limit_deg']:g}°)"
                      + (", oscillation growing" if L and L.status == "growing" else "")
                      + "; step metrics not reported")
+    if r.settings.get("faults"):
+        lines.append("faults: " + ", ".join(a.fault))
     if r.sensitivity:
         ts = r.sensitivity["separation_time_s"]
         lines.append("sensitivity (pulse × 1.01): " + (f"trajectories separate at t = {ts:.4g} s"

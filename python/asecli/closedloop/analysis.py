@@ -26,7 +26,8 @@ from ..lti.convert import to_control, to_engine
 from ..lti.freqresp import freqresp
 
 __all__ = ["MEASUREMENTS", "CONTROLS", "check_signals", "controller_loop", "Limit", "Limits",
-           "instability_limits", "real_mu_limits", "rebuilt_limits", "root_locus", "FrequencyResponse",
+           "instability_limits", "real_mu_limits", "rebuilt_limits", "frequency_limits",
+           "root_locus", "FrequencyResponse",
            "command_response", "bandwidth", "closed_loop_envelope", "closed_loop_lco",
            "closed_loop_mach_lines"]
 
@@ -179,6 +180,25 @@ def rebuilt_limits(model: Model, controller: Controller, speed: float, q0: float
         return None if c is None else Limit(c.q, c.frequency_hz)
 
     return Limits("p", speed, q0, (lo, hi), limit(r.upper), limit(r.lower), r.unstable_at_start)
+
+
+def frequency_limits(model: Model, controller: Controller, speed: float, q0: float,
+                     q_range: Sequence[float], *, exact: bool = True) -> Limits:
+    """Limits with the aerodynamics as a frequency-domain transfer (docs/aero-error.md):
+    the model's exact aerodynamics, or with ``exact`` False its state-space realisation's
+    own transfer, the check of the route (the engine's ``loop_q_search_frequency``: the
+    neutral points of det(I − q Q(jω) G(jω)) and a Nyquist count of the unstable roots).
+    No limits when the design point itself is unstable."""
+    lo, hi = check_range(q_range, q0)
+    aero = _core.FrequencyAero.exact if exact else _core.FrequencyAero.realised
+    r = _core.loop_q_search_frequency(_loop(model, controller), float(speed), float(q0), lo, hi,
+                                      aero)
+
+    def limit(c):  # the crossing's q and frequency; the route labels no mode
+        return None if c is None else Limit(c.q, c.frequency_hz)
+
+    return Limits("frequency-exact" if exact else "frequency-realised", speed, q0, (lo, hi),
+                  limit(r.upper), limit(r.lower), r.unstable_at_start)
 
 
 def root_locus(model: Model, controller: Controller, speed: float, q0: float,

@@ -38,7 +38,7 @@ _BASE_UNITS = {"N": dict(kg="1", m="1", s="-2"), "N.m": dict(kg="1", m="2", s="-
                "m": dict(m="1"), "m/s": dict(m="1", s="-1"), "Pa": dict(kg="1", m="-1", s="-2"),
                "deg": dict(rad="1", factor=repr(math.pi / 180)), "N/Pa": dict(m="2"),
                "N.m/Pa": dict(m="3"), "N.m/rad": dict(kg="1", m="2", s="-2", rad="-1"),
-               "1": {}}
+               "s": dict(s="1"), "1": {}}
 _DESCRIPTIONS = {
     "F_ext": "external plunge force on the fin", "M_ext": "external pitch moment on the fin",
     "current": "motor current (held between steps)",
@@ -249,6 +249,9 @@ def export_fmu(target, out, *, loop: Optional[str] = None, controller=None,
               "freeplay_deg": freeplay_deg, "restitution": restitution,
               "fin_stop_deg": fin_stop_deg, "shaft_stop_deg": shaft_stop_deg,
               "stop_stiffness": stop_stiffness, "stop_restitution": stop_restitution}
+    # Fault slots (docs/fmu.md): empty at the start; a run sets them as parameters.
+    starts.update({f"fault{n}_{field}": 0.0 for n in (1, 2)
+                   for field in ("kind", "start", "end", "value")})
     for k, v in starts.items():
         if not (isinstance(v, (int, float)) and math.isfinite(v)):
             raise InvalidInput(f"{k} = {v!r}: must be a finite number")

@@ -1,9 +1,25 @@
 """Checks shared by the file readers (case, controller, reference and campaign files)."""
 from __future__ import annotations
 
+import json
 import math
+from pathlib import Path
 
-__all__ = ["is_finite_number"]
+from ..errors import InvalidInput
+
+__all__ = ["is_finite_number", "read_json"]
+
+
+def read_json(path, what: str):
+    """The parsed JSON document of the ``what`` file ``path`` (e.g. "controller");
+    InvalidInput naming the file when it is missing or not valid (UTF-8) JSON."""
+    path = Path(path)
+    try:
+        return json.loads(path.read_text())
+    except FileNotFoundError:
+        raise InvalidInput(f"{path}: no such {what} file") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as e:
+        raise InvalidInput(f"{path}: not valid JSON ({e})") from None
 
 
 def is_finite_number(v) -> bool:

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InvalidInput
-from .checks import is_finite_number
+from .checks import is_finite_number, read_json
 from ..defaults import SAMPLE_RATE_HZ
 
 __all__ = ["Controller", "DEFAULT_RATE_HZ", "make_controller", "discretise",
@@ -210,12 +210,7 @@ def load_controller(path) -> Controller:
         Tustin discretisation of the continuous one; the message names file and key.
     """
     path = Path(path)
-    try:
-        data = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise InvalidInput(f"{path}: no such controller file") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as e:
-        raise InvalidInput(f"{path}: not valid JSON ({e})") from None
+    data = read_json(path, "controller")
     return controller_from_dict(data, path)
 
 

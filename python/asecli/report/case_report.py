@@ -50,6 +50,13 @@ def write_case_report(out: Path, case, summary: dict, analysis: dict, sim: dict,
         plot_q_study(q, out / "q_study.png", title=f"Case {summary['case']}: limits vs q_cont "
                      "and q_dist")
         figs.append(("q_study.png", "Closed-loop limits vs q_cont and q_dist"))
+    if summary.get("aero_error") is not None:
+        from ..studies.aero_error import table_lines
+
+        lines += ["", "## Aerodynamic-model errors", "",
+                  "The reduced controller's limits with the aerodynamics refitted to n "
+                  "exponentials and with the exact aerodynamics (docs/aero-error.md).", "",
+                  *table_lines(summary["aero_error"])]
     if "reference" in summary:
         lines += ["", "## Comparison with reference values", "",
                   *reference_rows(summary["reference"])]

@@ -49,6 +49,8 @@ class Grid:
     near_limit_factors: tuple     # runs at these multiples of the upper instability q
     near_limit_t_end: float
     q_study: bool
+    # Fit orders of the aerodynamic-model error study (docs/aero-error.md).
+    aero_fit_orders: tuple = tuple(range(1, 9))
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
@@ -57,7 +59,7 @@ class Grid:
 FULL = Grid("full", 12, 241, 5000.0, 1000.0, True, 3.0, 4, 30.0, FREEPLAYS_DEG,
             (0.0, 0.05, 0.2), None, (1.0, 1.05, 1.25), 5.0, True)
 QUICK = Grid("quick", 5, 81, 10000.0, 2500.0, False, 2.0, 2, 10.0, (0.2,), (0.0, 0.2), 2,
-             (1.05,), 3.0, False)
+             (1.05,), 3.0, False, (2, 4, 8))
 
 # The Mach lines of the compressible cases' analyses.
 MACHS_SUBSONIC = (0.5, 0.6, 0.7)
@@ -134,6 +136,16 @@ def _q_study_stage(path: str) -> dict:
     if case.model.compressible:
         return run_q_study(path, points=(), q_range=default_q_range(case, None))
     return run_q_study(path)
+
+
+def _aero_error_stage(path: str, controller: str, orders: tuple) -> dict:
+    """The controller's limits with fits of each order and with the exact aerodynamics
+    (docs/aero-error.md), over the analyses' default range."""
+    from ..io.cases import load_case
+    from ..io.controller import load_controller
+    from ..studies.aero_error import aero_error
+
+    return aero_error(load_case(path), load_controller(controller), orders=orders)
 
 
 def _stable_q(limits: dict, q: float) -> bool:
@@ -316,8 +328,8 @@ def has_q_study(case) -> bool:
 
 
 def _stages(runner: _Runner, path: Path, c, inputs: dict, grid: Grid, timeout: float):
-    """design → (analysis ∥ q_study) → simulations; returns their results and the
-    reduced controller's file."""
+    """design → (analysis ∥ q_study ∥ aero_error) → simulations; returns their results and
+    the reduced controller's file."""
     cache = runner.cache
     design_job, dkey = runner.start("design", {"files": inputs, "timeout": timeout},
                                     _design_stage, str(path), timeout)
@@ -328,12 +340,15 @@ def _stages(runner: _Runner, path: Path, c, inputs: dict, grid: Grid, timeout: f
                                 grid)[0]
     q_job = (runner.start("q_study", {"files": inputs}, _q_study_stage, str(path))[0]
              if grid.q_study and has_q_study(c) else None)
+    aero_job = runner.start("aero_error", {"design": dkey, "orders": grid.aero_fit_orders},
+                            _aero_error_stage, str(path), controller, grid.aero_fit_orders)[0]
     analysis = analysis_job.result()
     s = analysis["summary"]
     limits = {"q_upper": s["q_upper"], "q_lower": s["q_lower"], "q_range": s["q_range"]}
     sim = runner.start("simulations", {**shared, "limits": limits}, _simulation_stage,
                        str(path), controller, grid, limits)[0].result()
-    return design, analysis, sim, q_job.result() if q_job else None, controller
+    return (design, analysis, sim, q_job.result() if q_job else None, aero_job.result(),
+            controller)
 
 
 def run_case(case, out: Optional[Path] = None, *, grid: Grid = FULL,
@@ -374,8 +389,8 @@ def run_case(case, out: Optional[Path] = None, *, grid: Grid = FULL,
             def connect():
                 return stack.enter_context(dask_client(None if scheduler else jobs, scheduler))
         runner = _Runner(cache, connect, lambda m: say(f"case {label}: {m}"))
-        design, analysis, sim, q_study, controller = _stages(runner, path, c, inputs, grid,
-                                                             timeout)
+        design, analysis, sim, q_study, aero, controller = _stages(runner, path, c, inputs,
+                                                                   grid, timeout)
     s = analysis["summary"]
     # The analysis stage ran in a worker or came from the cache: its warnings are issued
     # again here, where the command line reports them (and --strict refuses them).
@@ -385,6 +400,7 @@ def run_case(case, out: Optional[Path] = None, *, grid: Grid = FULL,
     summary = {"case": label, "title": c.title, "grid": grid.name, "warnings": found,
                "settings": c.to_dict(), "design": design, "analysis": s,
                "simulations": _without_histories(sim), "q_study": q_study,
+               "aero_error": aero,
                "stages": runner.log, "time_s": time.perf_counter() - t0}
     if reference is not None:
         from ..io.reference import compare

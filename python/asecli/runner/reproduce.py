@@ -240,6 +240,25 @@ def _tables(rows) -> list:
     return lines
 
 
+def _aero_error_lines(summaries) -> list:
+    """The aerodynamic-model error section: each case's table (docs/aero-error.md)."""
+    from ..studies.aero_error import table_lines
+
+    ok = [s for s in summaries if "error" not in s]
+    if not ok:
+        return []
+    lost = [str(s["case"]) for s in ok if s["aero_error"]["margin"]["lost"]]
+    lines = ["", "## Aerodynamic-model errors", "",
+             "Each reduced controller's closed-loop limits on its design model, with the "
+             "aerodynamics refitted to n exponentials, and with the exact aerodynamics "
+             "(frequency-domain route, docs/aero-error.md); shifts against the design model. "
+             "Designs whose margin the exact aerodynamics take: "
+             + (", ".join(lost) if lost else "none") + "."]
+    for s in ok:
+        lines += ["", f"### Case {s['case']}", "", *table_lines(s["aero_error"])]
+    return lines
+
+
 def _overlays(out: Path, summaries) -> list:
     from ..report.plots import plot_envelope_overlay, plot_mach_line_overlay
 
@@ -269,7 +288,8 @@ def _write(out: Path, summary: dict, summaries) -> None:
     (out / "reproduce_summary.json").write_text(json.dumps({**summary, "provenance": origin},
                                                            indent=2, allow_nan=False) + "\n")
     lines = [f"{len(summaries)} cases, {summary['grid']} grid. Each case's own report is in "
-             "`caseNN/report.html`.", "", *_tables(summary["cases"])]
+             "`caseNN/report.html`.", "", *_tables(summary["cases"]),
+             *_aero_error_lines(summaries)]
     if "reference" in summary:
         lines += ["", "## Comparison with reference values", "",
                   *reference_rows(summary["reference"])]

@@ -665,14 +665,19 @@ def simulate_loop(model, controller, speed: float, q: float, *, label=None,
                   bandwidth: bool = True, lco_fraction: float = 0.25,
                   schedule=None, fin_stop_deg: float = math.inf,
                   shaft_stop_deg: float = math.inf, stop_stiffness: float = 0.0,
-                  stop_restitution: float = 1.0) -> SimulationResult:
+                  stop_restitution: float = 1.0, faults=()) -> SimulationResult:
     """The closed loop of :func:`simulate_case` on the plant ``model`` (a Model or a
     model file with an [actuator] table) at airspeed ``speed`` [m/s] and dynamic
     pressure ``q`` [Pa], e.g. a case's plant with dispersed parameters; ``label`` names
     the case in the settings. Travel stops at ±``fin_stop_deg`` of pitch and
     ±``shaft_stop_deg`` of output shaft angle (inf = none; ``stop_stiffness`` [N m/rad],
-    0 = 100 k_α; ``stop_restitution``; docs/simulation.md: Travel stops)."""
+    0 = 100 k_α; ``stop_restitution``; docs/simulation.md: Travel stops). ``faults``:
+    timed sensor and actuator faults (:class:`~asecli.simulation.faults.FaultSpec`, or
+    ``KIND:START[:END][:VALUE]`` strings; docs/simulation.md: Faults)."""
+    from .faults import fault_specs
+
     model = _model(model)
+    specs = fault_specs(faults)
     stop_settings = {}
     K = _controller_obj(controller)
     U, qq = speed, q
@@ -712,6 +717,7 @@ def simulate_loop(model, controller, speed: float, q: float, *, label=None,
             o.schedule = sched
         _stops(o, fin_stop_deg, shaft_stop_deg, stop_stiffness, stop_restitution,
                stop_settings)
+        o.faults = [f.to_engine() for f in specs]
         o.validate()
         return o
 
@@ -732,6 +738,8 @@ def simulate_loop(model, controller, speed: float, q: float, *, label=None,
                 "pulse_moment_Nm": float(pulse_moment), "pulse_ms": float(pulse_ms),
                 "restitution": float(restitution), "rtol": float(rtol), "atol": float(atol),
                 **stop_settings}
+    if specs:
+        settings["faults"] = [f.to_dict() for f in specs]
     step = (amp, float(command_start)) if command == "step" else None
     return _run(model.engine, build, model.name, "closed_loop", freeplay_deg, settings,
                 fraction=_finite("lco fraction", lco_fraction, positive=True),

@@ -28,9 +28,12 @@ channel's rows (z) and columns (w). The trade-off: H2 minimised subject to γ �
 
 Numerical care (docs/mixed.md, "Numerical care"): the plant is solved in scaled
 coordinates — time scaled by the geometric mean of its pole magnitudes (ASE plants span
-six decades), states diagonally balanced, controls and measurements normalised (none of
-which changes a closed-loop norm once undone; the H2 norm scales by √ω₀ with time, which
-is undone too); the strict inequalities are imposed with a margin ``eps`` (≼ −εI, 𝒳 ≽ εI);
+six decades), states diagonally balanced, then balanced so that the LMI's X and Y are
+of one size, controls and measurements normalised (none of which changes a closed-loop
+norm once undone; the H2 norm scales by √ω₀ with time, which is undone too). Singular
+plants (the bundled cases: exactly known weight states, states a channel never sees) are
+first restricted to their structural part and regularised by calibrated extra inputs
+and outputs whose effect on the norms is bounded (docs/mixed.md, "Singular plants"). The strict inequalities are imposed with a margin ``eps`` (≼ −εI, 𝒳 ≽ εI);
 after the optimum, a second solve at (1 + ``backoff``) times the optimal objective
 minimises the size of 𝒳, which keeps I − XY, and so the factors M and N, well
 conditioned. The reconstructed controller's closed loop is rebuilt by
@@ -55,8 +58,8 @@ from ..errors import InvalidInput, NumericalError
 from ..lti.abscissa import spectral_abscissa
 from ..lti.norms import h2_norm, linf_norm, sigma_max_sweep
 
-__all__ = ["MixedResult", "mixed_synthesis", "channel_indices", "EPS_MARGIN",
-           "SOLVER_TOL"]
+__all__ = ["MixedResult", "mixed_synthesis", "channel_indices", "structural_part",
+           "regularised_plant", "EPS_MARGIN", "SOLVER_TOL", "REG_EPS"]
 
 # Strict-feasibility margin of every LMI in the scaled coordinates (X, Y of order 1
 # after the scaling and the conditioning solve): well above Clarabel's feasibility
@@ -67,6 +70,12 @@ EPS_MARGIN = 1e-7
 SOLVER_TOL = 1e-8
 # Objective slack of the conditioning solve (fraction of the optimal objective).
 BACKOFF = 1e-3
+# Size of the regularising inputs and outputs in the scaled coordinates
+# (regularised_plant; docs/mixed.md, "Singular plants").
+REG_EPS = 1e-3
+# Eigenvalues of the LQG Riccati solutions below this fraction of the largest mark a
+# singular direction (case 1: 1e-33 … 3.5e-16, against 2e-8 for the smallest regular one).
+REG_NULL = 1e-10
 
 
 @dataclasses.dataclass
@@ -99,6 +108,7 @@ class MixedResult:
     solver: dict
     d11_norm: float
     time_s: float
+    regularisation: float = 0.0   # eps of regularised_plant (0: the plant's own)
 
     def to_dict(self) -> dict:
         """The JSON record (``asecli synth --json``, controller provenance)."""
@@ -110,7 +120,7 @@ class MixedResult:
                 "cond_x": self.cond_xy[0], "cond_y": self.cond_xy[1],
                 "cert_rtol": self.cert_rtol, "spectral_abscissa": self.spectral_abscissa,
                 "solver": dict(self.solver), "d11_norm": self.d11_norm,
-                "synthesis_time_s": self.time_s}
+                "regularisation": self.regularisation, "synthesis_time_s": self.time_s}
 
     def summary(self) -> str:
         parts = []
@@ -152,6 +162,7 @@ class _Scaled:
     omega0: float       # time scale [rad/s]: s = ω₀ s̃
     su: np.ndarray      # u = su ũ
     sy: np.ndarray      # ỹ = y / sy
+    state_scale: np.ndarray   # x = diag(state_scale) x̃
 
 
 def _scale(b) -> _Scaled:
@@ -179,50 +190,307 @@ def _scale(b) -> _Scaled:
     su = 1 / np.maximum(np.linalg.norm(np.vstack([B2, b.D12]), axis=0), 1e-300)
     sy = np.maximum(np.linalg.norm(np.hstack([C2, b.D21]), axis=1), 1e-300)
     return _Scaled(A, B1, B2 * su[None, :], C1, C2 / sy[:, None], b.D11, b.D12 * su[None, :],
-                   b.D21 / sy[:, None], omega0, su, sy)
+                   b.D21 / sy[:, None], omega0, su, sy, t)
+
+
+def _control_riccati(A, B2, C1, D12):
+    """Stabilising solution X2 of the LQG control Riccati equation (scipy), or None when
+    it does not apply (D12 not of full column rank, no stabilising solution)."""
+    from scipy.linalg import solve_continuous_are
+
+    try:
+        return solve_continuous_are(A, B2, C1.T @ C1, D12.T @ D12, s=C1.T @ D12)
+    except (np.linalg.LinAlgError, ValueError):
+        return None
+
+
+def _filter_riccati(A, C2, B1, D21):
+    """Stabilising solution Y2 of the LQG filter Riccati equation (scipy), or None when
+    it does not apply (D21 not of full row rank, no stabilising solution)."""
+    return _control_riccati(A.T, C2.T, B1.T, D21.T)
 
 
 def _lqg(s: _Scaled, channel):
     """(ν, X2, Y2): the optimal H2 norm of ``channel`` in scaled time and the
-    stabilising solutions of the LQG control and filter Riccati equations (scipy), or
-    None when the equations do not apply (rank-deficient D12 or D21 on the channel)."""
-    from scipy.linalg import solve_continuous_are
-
+    stabilising solutions of the LQG control and filter Riccati equations, or None when
+    the equations do not apply (rank-deficient D12 or D21 on the channel)."""
     cols, rows = channel
     B1, C1, D12, D21 = s.B1[:, cols], s.C1[rows], s.D12[rows], s.D21[:, cols]
-    try:
-        R1, R2 = D12.T @ D12, D21 @ D21.T
-        X2 = solve_continuous_are(s.A, s.B2, C1.T @ C1, R1, s=C1.T @ D12)
-        Y2 = solve_continuous_are(s.A.T, s.C2.T, B1 @ B1.T, R2, s=B1 @ D21.T)
-        F2 = -np.linalg.solve(R1, s.B2.T @ X2 + D12.T @ C1)
-        nu2 = np.trace(B1.T @ X2 @ B1) + np.trace(F2 @ Y2 @ F2.T @ R1)
-    except (np.linalg.LinAlgError, ValueError):
+    X2 = _control_riccati(s.A, s.B2, C1, D12)
+    Y2 = _filter_riccati(s.A, s.C2, B1, D21)
+    if X2 is None or Y2 is None:
         return None
+    R1 = D12.T @ D12
+    try:
+        F2 = -np.linalg.solve(R1, s.B2.T @ X2 + D12.T @ C1)
+    except np.linalg.LinAlgError:
+        return None
+    nu2 = np.trace(B1.T @ X2 @ B1) + np.trace(F2 @ Y2 @ F2.T @ R1)
     if not (np.isfinite(nu2) and nu2 > 0):
         return None
     return float(np.sqrt(nu2)), X2, Y2
 
 
-def _lqg_balanced(s: _Scaled, channel, beta) -> _Scaled:
-    """The scaled plant in LQG-balanced state coordinates (Jonckheere and Silverman,
-    IEEE TAC 28(10), 1983), with ``channel``'s inputs divided by ``beta``. At the H2
-    optimum the LMI's Y is the control Riccati solution X2 and X the filter solution Y2,
-    so the coordinates where both equal one diagonal Σ keep X and Y of one size; unbalanced,
-    an interior-point solver stalls a few per cent above the optimum (one of them 1e4,
-    the other 1e-4). Unchanged when the Riccati equations do not apply."""
-    lqg = _lqg(dataclasses.replace(s, B1=s.B1 / beta, D21=s.D21 / beta), channel)
-    if lqg is None:
-        return s
-    _, X2, Y2 = lqg
-    w, V = np.linalg.eigh(0.5 * (Y2 + Y2.T))
+def _balance(s: _Scaled, P1, P2) -> _Scaled:
+    """``s`` in the state coordinates x = T x̃ where T⁻¹ P1 T⁻ᵀ = Tᵀ P2 T is diagonal
+    (P1 transforms as a covariance, P2 as its dual; eigenvalues floored at 1e-12 of the
+    largest where one is only semidefinite)."""
+    w, V = np.linalg.eigh(0.5 * (P1 + P1.T))
     w = np.maximum(w, 1e-12 * w.max())
-    R = V * np.sqrt(w)[None, :]                   # Y2 ≈ R Rᵀ
-    sig2, U = np.linalg.eigh(R.T @ X2 @ R)
+    R = V * np.sqrt(w)[None, :]                   # P1 ≈ R Rᵀ
+    sig2, U = np.linalg.eigh(R.T @ (0.5 * (P2 + P2.T)) @ R)
     sig = np.sqrt(np.maximum(sig2, 1e-12 * sig2.max()))
     T = R @ U / np.sqrt(sig)[None, :]
     Ti = np.linalg.inv(T)
     return dataclasses.replace(s, A=Ti @ s.A @ T, B1=Ti @ s.B1, B2=Ti @ s.B2, C1=s.C1 @ T,
                                C2=s.C2 @ T)
+
+
+def _lqg_balanced(s: _Scaled, channel) -> _Scaled:
+    """The coordinates of an H∞-only design: where the LQG filter and control Riccati
+    solutions of ``channel`` are one diagonal Σ (Jonckheere and Silverman, IEEE TAC
+    28(10), 1983), which keeps the LMI's X and Y of comparable size on the test plant.
+    Unchanged when the Riccati equations do not apply."""
+    lqg = _lqg(s, channel)
+    return s if lqg is None else _balance(s, lqg[2], lqg[1])
+
+
+def _lmi_balanced(s: _Scaled, channel, beta) -> _Scaled:
+    """The coordinates of a design with an H2 objective: where the LMI's X and Y at the
+    LQG optimum of the H2 ``channel`` (inputs divided by ``beta``) are one diagonal R,
+    with unit control and measurement maps again.
+
+    With the closed loop's Lyapunov matrix 𝒫 (𝒫⁻¹ ≽ its controllability Gramian W),
+    X = (𝒫⁻¹)₁₁ and Y = 𝒫₁₁; at the LQG optimum X is the plant state's covariance
+    W₁₁ and Y⁻¹ = ((W⁻¹)₁₁)⁻¹ the filter's error covariance. Where a state is almost
+    exactly known, Y is huge. Balancing X against Y (R² the eigenvalues of XY, all
+    ≥ 1) gives R from 1 to 1.9e4 on case 1's regularised plant, where the LQG-balanced
+    coordinates (:func:`_lqg_balanced`, characteristic values 2e-8 … 1.6) left Clarabel
+    at an inaccurate point (docs/mixed.md, "Numerical care"). Unchanged when the
+    Riccati equations do not apply."""
+    from scipy.linalg import solve_continuous_lyapunov
+
+    sc = dataclasses.replace(s, B1=s.B1 / beta, D21=s.D21 / beta)
+    lqg = _lqg(sc, channel)
+    if lqg is None:
+        return s
+    _, X2, Y2 = lqg
+    cols, rows = channel
+    B1, C1, D12, D21 = sc.B1[:, cols], sc.C1[rows], sc.D12[rows], sc.D21[:, cols]
+    F = -np.linalg.solve(D12.T @ D12, s.B2.T @ X2 + D12.T @ C1)
+    L = -np.linalg.solve(D21 @ D21.T, s.C2 @ Y2 + D21 @ B1.T).T
+    n = s.A.shape[0]
+    # the LQG controller x̂' = (A + B2 F + L C2) x̂ − L y, u = F x̂ (D22 = 0)
+    Acl = np.block([[s.A, s.B2 @ F], [-L @ s.C2, s.A + s.B2 @ F + L @ s.C2]])
+    Bcl = np.vstack([B1, -L @ D21])
+    try:
+        W = solve_continuous_lyapunov(Acl, -Bcl @ Bcl.T)
+        X, Y = W[:n, :n], np.linalg.inv(W)[:n, :n]
+    except (np.linalg.LinAlgError, ValueError):
+        return s
+    if not (np.all(np.isfinite(W)) and np.linalg.eigvalsh(0.5 * (X + X.T)).min() > 0):
+        return s
+    return _unit_io(_balance(s, X, Y))
+
+
+def _unit_io(s: _Scaled) -> _Scaled:
+    """``s`` with the controls' columns of [B2; D12] and the measurements' rows of
+    [C2, D21] of unit norm again after a change of state coordinates (as
+    :func:`_scale`; measured: without it Clarabel stops with a numerical error on
+    case 1's H2 design)."""
+    fu = 1 / np.maximum(np.linalg.norm(np.vstack([s.B2, s.D12]), axis=0), 1e-300)
+    fy = np.maximum(np.linalg.norm(np.hstack([s.C2, s.D21]), axis=1), 1e-300)
+    return dataclasses.replace(s, B2=s.B2 * fu[None, :], D12=s.D12 * fu[None, :],
+                               C2=s.C2 / fy[:, None], D21=s.D21 / fy[:, None],
+                               su=s.su * fu, sy=s.sy * fy)
+
+
+# ------------------------------------------------- structural part, regularisation
+
+def structural_part(P, nmeas, ncon, *, hinf_channel=None, h2_channel=None):
+    """The plant restricted to the objectives' signals and to the states that matter to
+    them, exactly: inputs the channels' w and the controls u, outputs the channels' z
+    and the measurements y, and only the states reached from those inputs and reaching
+    those outputs through the nonzero pattern of (A, B, C). A state outside is zero
+    for all time (not reached) or has no effect on the outputs (not reaching), whatever
+    the controller, so every channel's closed-loop transfer is that of the full plant
+    (case 1's performance channel: the states of W_q2 and W_s2, driven only by the δq
+    and sensor channels, leave; they are stable weights, and the loop is re-checked
+    on the full plant). Returns the restricted plant (named signals)."""
+    import control as ct
+
+    from .riccati import _partition
+
+    b = _partition(P, nmeas, ncon)
+    w = [q for ch in (hinf_channel, h2_channel) if ch for q in ch[0]]
+    z = [q for ch in (hinf_channel, h2_channel) if ch for q in ch[1]]
+    w = [q for q in b.w if q in w]
+    z = [q for q in b.z if q in z]
+    cols = [list(P.input_labels).index(q) for q in w + b.u]
+    rows = [list(P.output_labels).index(q) for q in z + b.y]
+    A, B, C, D = (np.asarray(M, dtype=float) for M in (P.A, P.B, P.C, P.D))
+    G = A != 0                         # G[i, j]: state j drives state i
+
+    def closure(start, step):
+        seen = set(np.flatnonzero(start))
+        frontier = list(seen)
+        while frontier:
+            new = set(np.flatnonzero(step(frontier))) - seen
+            seen |= new
+            frontier = list(new)
+        return seen
+
+    reached = closure(np.any(B[:, cols] != 0, axis=1), lambda f: np.any(G[:, f], axis=1))
+    reaching = closure(np.any(C[rows] != 0, axis=0), lambda f: np.any(G[f], axis=0))
+    keep = sorted(reached & reaching)
+    return ct.ss(A[np.ix_(keep, keep)], B[np.ix_(keep, cols)], C[np.ix_(rows, keep)],
+                 D[np.ix_(rows, cols)], inputs=w + b.u, outputs=z + b.y,
+                 states=[P.state_labels[i] for i in keep], name=f"{P.name}_part")
+
+
+def regularised_plant(P, nmeas, ncon, *, hinf_channel=None, h2_channel=None,
+                      eps=REG_EPS):
+    """The plant with each objective's channel made regular, and the channels' names.
+
+    On the case plants the channels are singular (docs/mixed.md, "Singular plants"):
+    the states of W_cmd, W_model and W_act are known to the controller exactly (θ_cmd
+    is measured through W_cmd's feedthrough, W_act sees only u) and W_s2's state is not
+    seen in z, so the LQG Riccati solutions of the channel are singular and the LMI's
+    X, Y would have to grow without bound along those directions. Each channel gets
+    extra inputs and outputs, in the scaled coordinates of the LMIs (:func:`_scale`),
+    only where it is singular:
+
+    - noise ε‖[B1 ; D21]‖ on the measurements D21 leaves without noise (left null
+      space of D21), and effort ε‖[C1, D12]‖ on the controls D12 does not weigh;
+    - then, from the channel's LQG filter and control Riccati solutions Y2 and X2,
+      process noise along every eigenvector of Y2 with an eigenvalue below
+      ``REG_NULL`` times its largest, and an output along every such eigenvector of
+      X2 (after the noise), each sized by :func:`_calibrate` so that it raises the
+      channel's LQG optimum ν² by ε² (ε = ``eps``).
+
+    The original channel is a sub-block (rows and columns) of the regularised one, with
+    A, B2, C2, D22 unchanged, so for any controller its H∞ and H2 norms are at most the
+    regularised channel's: an LMI bound on the regularised plant is a bound on the
+    plant's own channel. Returns ``(P_reg, hinf_channel, h2_channel)``, the channels as
+    ``(inputs, outputs)`` name tuples including the extra signals ``<hinf|h2>_reg_w<k>``
+    and ``<hinf|h2>_reg_z<k>`` (None stays None).
+    """
+    import control as ct
+
+    from .riccati import _partition
+
+    if not (np.isfinite(eps) and eps > 0):
+        raise InvalidInput(f"mixed synthesis: regularisation = {eps}: must be finite and > 0")
+    b = _partition(P, nmeas, ncon)
+    s = _scale(b)
+    t = s.state_scale
+    # scaled → original coordinates: B = ω₀ T B̃, D21 = sy D̃21, C = C̃ T⁻¹, D12 = D̃12 / su
+    to_b, to_d21 = s.omega0 * t[:, None], s.sy[:, None]
+    to_c, to_d12 = 1 / t[None, :], 1 / s.su[None, :]
+    B1, D21, C1, D12 = [b.B1], [b.D21], [b.C1], [b.D12]
+    w, z = list(b.w), list(b.z)
+    chans = {}
+    for label, ch in (("hinf", hinf_channel), ("h2", h2_channel)):
+        if ch is None:
+            chans[label] = None
+            continue
+        cols, rows = channel_indices(P, nmeas, ncon, *ch)
+        Bw, Dw, Cz, Dz = _channel_regularisation(s, cols, rows, eps)
+        win = [f"{label}_reg_w{k}" for k in range(Bw.shape[1])]
+        zout = [f"{label}_reg_z{k}" for k in range(Cz.shape[0])]
+        B1.append(to_b * Bw)
+        D21.append(to_d21 * Dw)
+        C1.append(Cz * to_c)
+        D12.append(Dz * to_d12)
+        chans[label] = (tuple(ch[0]) + tuple(win), tuple(ch[1]) + tuple(zout))
+        w, z = w + win, z + zout
+    B1, D21 = np.hstack(B1), np.hstack(D21)
+    C1, D12 = np.vstack(C1), np.vstack(D12)
+    D11 = np.zeros((len(z), len(w)))
+    D11[:b.D11.shape[0], :b.D11.shape[1]] = b.D11
+    P_reg = ct.ss(b.A, np.hstack([B1, b.B2]), np.vstack([C1, b.C2]),
+                  np.block([[D11, D12], [D21, b.D22]]), inputs=w + b.u, outputs=z + b.y,
+                  states=list(b.states), name=f"{P.name}_regularised")
+    return P_reg, chans["hinf"], chans["h2"]
+
+
+def _null_directions(M, rtol):
+    """Orthonormal eigenvectors of the symmetric positive semidefinite ``M`` whose
+    eigenvalues are below ``rtol`` times the largest."""
+    lam, V = np.linalg.eigh(0.5 * (M + M.T))
+    return V[:, lam <= rtol * max(lam.max(), 0.0)]
+
+
+def _channel_regularisation(s: _Scaled, cols, rows, eps):
+    """(Bw, Dw, Cz, Dz): the extra input columns (B1; D21) and output rows (C1, D12) of
+    one channel in scaled coordinates (:func:`regularised_plant`)."""
+    from scipy.linalg import null_space
+
+    n, m2, p2 = s.A.shape[0], s.B2.shape[1], s.C2.shape[0]
+    B1, D21, C1, D12 = s.B1[:, cols], s.D21[:, cols], s.C1[rows], s.D12[rows]
+    # measurements without noise, controls without effort
+    Ny, Nu = null_space(D21.T), null_space(D12)
+    noise = eps * np.linalg.norm(np.vstack([B1, D21]), 2) * Ny
+    effort = eps * np.linalg.norm(np.hstack([C1, D12]), 2) * Nu.T
+    B1, D21 = np.hstack([B1, np.zeros((n, Ny.shape[1]))]), np.hstack([D21, noise])
+    C1, D12 = np.vstack([C1, np.zeros((Nu.shape[1], n))]), np.vstack([D12, effort])
+    X2 = _control_riccati(s.A, s.B2, C1, D12)
+    Y2 = _filter_riccati(s.A, s.C2, B1, D21)
+    if X2 is None or Y2 is None:      # the LQG problem does not apply: rank fixes only
+        return B1[:, len(cols):], D21[:, len(cols):], C1[len(rows):], D12[len(rows):]
+    R1 = D12.T @ D12
+    F2 = -np.linalg.solve(R1, s.B2.T @ X2 + D12.T @ C1)
+
+    def cost(X, Y, F, B):
+        """The channel's LQG cost ν² from the Riccati solutions, gain and inputs."""
+        return np.trace(B.T @ X @ B) + np.trace(F @ Y @ F.T @ R1)
+
+    def with_noise(c, v):       # process noise c v: Y2 changes, X2 and F2 do not
+        B = np.hstack([B1, c * v[:, None]])
+        Y = _filter_riccati(s.A, s.C2, B, np.hstack([D21, np.zeros((p2, 1))]))
+        return np.inf if Y is None else cost(X2, Y, F2, B)
+
+    # Each singular direction at the size that raises the LQG optimum by eps² ν²,
+    # first the inputs, then the outputs against the filter with those inputs (a mode
+    # neither excited nor seen would otherwise be made large at both ends).
+    Bx = [_calibrate(lambda c, v=v: with_noise(c, v), cost(X2, Y2, F2, B1) * (1 + eps ** 2),
+                     np.linalg.norm(B1, 2)) * v for v in _null_directions(Y2, REG_NULL).T]
+    Bx = np.column_stack(Bx) if Bx else np.zeros((n, 0))
+    B1 = np.hstack([B1, Bx])
+    D21 = np.hstack([D21, np.zeros((p2, Bx.shape[1]))])
+    Y2 = _filter_riccati(s.A, s.C2, B1, D21)
+    if Y2 is None:
+        raise NumericalError("mixed synthesis: the regularised filter Riccati equation "
+                             "has no stabilising solution")
+
+    def with_output(c, v):      # output c vᵀx: X2 and the control gain change
+        C, D = np.vstack([C1, c * v[None, :]]), np.vstack([D12, np.zeros((1, m2))])
+        X = _control_riccati(s.A, s.B2, C, D)
+        if X is None:
+            return np.inf
+        return cost(X, Y2, -np.linalg.solve(R1, s.B2.T @ X + D.T @ C), B1)
+
+    Cx = [_calibrate(lambda c, v=v: with_output(c, v), cost(X2, Y2, F2, B1) * (1 + eps ** 2),
+                     np.linalg.norm(C1, 2)) * v for v in _null_directions(X2, REG_NULL).T]
+    Cx = np.vstack(Cx) if Cx else np.zeros((0, n))
+    C1 = np.vstack([C1, Cx])
+    D12 = np.vstack([D12, np.zeros((Cx.shape[0], m2))])
+    return B1[:, len(cols):], D21[:, len(cols):], C1[len(rows):], D12[len(rows):]
+
+
+def _calibrate(cost, target, ref, steps=10):
+    """The size c of one regularising direction at which ``cost(c)`` (the channel's LQG
+    optimum, increasing in c) reaches ``target``, by bisection on log c within
+    [1e-6, 1] × ``ref`` (to a factor 1.03); the upper end, the size of the channel's
+    own inputs or outputs, when the direction costs less than that there (it is then
+    nearly free: not excited, or not seen)."""
+    lo, hi = np.log(1e-6 * ref), np.log(ref)
+    if cost(np.exp(hi)) <= target:
+        return float(np.exp(hi))
+    for _ in range(steps):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if cost(np.exp(mid)) <= target else (lo, mid)
+    return float(np.exp(lo))
 
 
 # ------------------------------------------------------------------ the LMIs
@@ -371,7 +639,8 @@ def _reconstruct(s: _Scaled, v):
 # ------------------------------------------------------------------ synthesis
 
 def mixed_synthesis(P, nmeas, ncon, *, hinf_channel=None, h2_channel=None,
-                    hinf_bound=None, h2_weight=None, timeout=120.0) -> MixedResult:
+                    hinf_bound=None, h2_weight=None, timeout=120.0,
+                    regularisation=REG_EPS) -> MixedResult:
     """Multi-objective output-feedback controller by SGC97's LMIs (module docstring).
 
     ``hinf_channel`` and ``h2_channel`` are ``(inputs, outputs)`` name lists of the
@@ -379,6 +648,10 @@ def mixed_synthesis(P, nmeas, ncon, *, hinf_channel=None, h2_channel=None,
     objective off (at least one is needed). With both, exactly one trade-off:
     ``hinf_bound`` (H2 minimised subject to γ∞ ≤ bound) or ``h2_weight`` (γ + w·ν²
     minimised, ν the H2 bound). ``timeout`` [s] is Clarabel's time limit per solve.
+    The LMIs are solved on the channels' :func:`structural_part` of the plant (exact),
+    made regular by :func:`regularised_plant` with ``eps = regularisation`` (0: as it
+    is); the bounds then hold for the regularised channels, and so for the plant's own,
+    on which the controller's norms are recomputed and checked.
 
     Raises
     ------
@@ -420,8 +693,21 @@ def mixed_synthesis(P, nmeas, ncon, *, hinf_channel=None, h2_channel=None,
     d11_norm = float(np.linalg.norm(d11_h2, 2)) if d11_h2.size else 0.0
     trade = ({"hinf_bound": float(hinf_bound)} if hinf_bound is not None else
              {"h2_weight": float(h2_weight)} if h2_weight is not None else {})
+    if not (np.isfinite(regularisation) and regularisation >= 0):
+        raise InvalidInput(f"mixed synthesis: regularisation = {regularisation}: must be "
+                           "finite and >= 0")
+    # the LMIs' plant and channels: the part of the plant the channels see, regularised
+    # (or not); the controller is checked on the full plant P
+    P_l = structural_part(P, nmeas, ncon, hinf_channel=hinf_channel, h2_channel=h2_channel)
+    hinf_ch, h2_ch = hinf_channel, h2_channel
+    if regularisation:
+        P_l, hinf_ch, h2_ch = regularised_plant(P_l, nmeas, ncon, hinf_channel=hinf_ch,
+                                                h2_channel=h2_ch, eps=regularisation)
+    b_l = _partition(P_l, nmeas, ncon)
+    hinf_l = channel_indices(P_l, nmeas, ncon, *hinf_ch) if hinf_ch else None
+    h2_l = channel_indices(P_l, nmeas, ncon, *h2_ch) if h2_ch else None
 
-    s = _scale(b)
+    s = _scale(b_l)
     # H2 in scaled time and inputs: ‖T‖₂ = √ω₀ β ν̃, so the weight on ν̃² is w ω₀ β², with
     # β the LQG estimate of the H2 channel's optimum, so that ν̃ is of order one. The
     # H2 LMIs alone are homogeneous in B1; sharing 𝒳 with the H∞ LMI they are not (a
@@ -429,14 +715,14 @@ def mixed_synthesis(P, nmeas, ncon, *, hinf_channel=None, h2_channel=None,
     # γ = 1 for H2), so β also sets how SGC97's bound couples the two: with the
     # channel's optimum normalised to one, the H2 condition asks for what the H∞ one
     # asks at γ ≈ 1 (docs/mixed.md, "Limits"). The bound remains a certified bound.
-    lqg = _lqg(s, h2) if h2 else None
+    lqg = _lqg(s, h2_l) if h2_l else None
     beta = lqg[0] if lqg else 1.0
-    s = _lqg_balanced(s, h2 or hinf, beta)
+    s = _lmi_balanced(s, h2_l, beta) if h2_l else _lqg_balanced(s, hinf_l)
     scaled_trade = dict(trade)
     if "h2_weight" in trade:
         scaled_trade["h2_weight"] = trade["h2_weight"] * s.omega0 * beta ** 2
     deadline = time.perf_counter() + timeout
-    prob, v, gamma, nu2, objective = _problem(s, hinf, h2, scaled_trade, h2_scale=beta)
+    prob, v, gamma, nu2, objective = _problem(s, hinf_l, h2_l, scaled_trade, h2_scale=beta)
     info = _solve(prob, timeout, "optimum")
     optimum = float(objective.value)
     bounds = (gamma.value if gamma is not None else None, nu2.value if nu2 is not None else None)
@@ -444,7 +730,7 @@ def mixed_synthesis(P, nmeas, ncon, *, hinf_channel=None, h2_channel=None,
     # and 𝒳 as small as possible. It only improves the factors M, N: if Clarabel cannot
     # solve it accurately, the optimum's own point is kept (and checked as any other).
     cap = optimum * (1 + BACKOFF)
-    prob2, v2, gamma2, nu22, _ = _problem(s, hinf, h2, scaled_trade, objective_cap=cap,
+    prob2, v2, gamma2, nu22, _ = _problem(s, hinf_l, h2_l, scaled_trade, objective_cap=cap,
                                          h2_scale=beta)
     try:
         info2 = _solve(prob2, max(deadline - time.perf_counter(), 1e-3), "conditioning")
@@ -505,8 +791,9 @@ def mixed_synthesis(P, nmeas, ncon, *, hinf_channel=None, h2_channel=None,
              iterations=info["iterations"] + info2["iterations"],
              solve_time_s=info["solve_time_s"] + info2["solve_time_s"],
              eps_margin=EPS_MARGIN, tol=SOLVER_TOL, backoff=BACKOFF, omega0=w0,
-             h2_scale=beta),
-        d11_norm, time.perf_counter() - t0)
+             h2_scale=beta, lmi_states=int(b_l.A.shape[0]),
+             lmi_inputs=len(b_l.w), lmi_outputs=len(b_l.z)),
+        d11_norm, time.perf_counter() - t0, float(regularisation))
 
 
 def _sub(cl, cols, rows):

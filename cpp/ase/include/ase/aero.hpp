@@ -41,6 +41,11 @@ AeroOperator aero_operator(const Structure& s, Regime regime, double speed);
 // state per distinct β and downwash input (w1 = α + ḣ/U, w2 = α̇); no apparent mass.
 AeroOperator indicial_operator(const Structure& s, const IndicialSet& ea_set, double speed);
 
+// Incompressible unsteady aerodynamics with Wagner's function given as exponentials
+// φ(s) = b0 + Σ b_i e^{-β_i s} (C(p̄) = b0 + Σ b_i p̄/(p̄ + β_i)): the Jones operator with
+// one lag state per term in place of Jones' two. Throws InvalidInput for U <= 0 or a bad sum.
+AeroOperator wagner_operator(const Structure& s, const ExponentialSum& wagner, double speed);
+
 // First-order piston theory (Δp = 2 ρ a∞ w local), quasi-steady: no lags.
 AeroOperator piston_operator(const Structure& s, double mach, double speed);
 

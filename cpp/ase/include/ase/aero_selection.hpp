@@ -25,12 +25,16 @@ struct AeroSelection {
     // "theodorsen" (incompressible family), "mazelsky-drischler", "generic-subsonic",
     // "supersonic-linear", "piston", or the file of a file:PATH set.
     std::string source;
-    // "exact" (all tabulated terms), "reduced" (refit) or "fit" (supersonic exponentials).
+    // "exact" (all tabulated terms; Jones for the incompressible regime), "reduced"
+    // (refit) or "fit" (supersonic exponentials).
     std::string realisation;
     int terms = 0;             // exponentials per refitted function (reduced / fit)
     IndicialSet state_space;   // EA-notation set realised as lag states
     IndicialSet exact;         // EA-notation all-terms set (subsonic indicial)
     std::optional<SupersonicIndicial> supersonic;  // exact functions (supersonic-linear)
+    // Incompressible with [aero] fit = "reduced": Wagner's function fitted to `terms`
+    // exponentials, in place of Jones' two (the exact force stays Theodorsen's).
+    std::optional<ExponentialSum> wagner;
     // Σ (fit - exact)^2 per refitted function, the source's residual metric.
     std::vector<std::pair<std::string, double>> residuals;
     std::vector<std::string> warnings;

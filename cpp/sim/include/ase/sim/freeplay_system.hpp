@@ -34,10 +34,25 @@ struct Guard {
     }
 };
 
+// The actuator-fault condition a FreeplaySystem is built for (SimOptions::faults): one
+// system per condition met in a run, switched at the fault instants.
+struct DriveCondition {
+    double kt_scale = 1;  // motor torque per current, relative to k_T
+    // Normal: the loop's current; Zero: none (current loss); Held: a held value (stuck
+    // current: the held "current" input, or "current_held" with a continuous controller).
+    enum class Current { Normal, Zero, Held } current = Current::Normal;
+    bool jammed = false;  // θ_m and its rate frozen (their rows of every mode are zero)
+    bool operator==(const DriveCondition& o) const {
+        return kt_scale == o.kt_scale && current == o.current && jammed == o.jammed;
+    }
+};
+
 class FreeplaySystem {
 public:
-    // Validates the options (InvalidInput) and builds the plant at (speed, q).
-    FreeplaySystem(const AeroelasticModel& model, const SimOptions& options);
+    // Validates the options (InvalidInput) and builds the plant at (speed, q) under the
+    // actuator-fault condition `drive`.
+    FreeplaySystem(const AeroelasticModel& model, const SimOptions& options,
+                   const DriveCondition& drive = {});
 
     Eigen::Index n_states() const { return n_; }
     Eigen::Index n_plant_states() const { return np_; }
@@ -84,11 +99,19 @@ public:
     double torque_limit() const { return tp_; }
     double torque_constant() const { return kt_; }
     bool continuous_controller() const { return cont_; }
+    const DriveCondition& drive() const { return drive_; }
+    // Index in u of the held current of a stuck-current fault with a continuous
+    // controller ("current_held"); -1 without one.
+    Eigen::Index held_current_input() const { return held_current_; }
+    // Index in z of the motor shaft rate theta_m_dot; -1 in Loop::Aeroelastic.
+    Eigen::Index motor_rate_state() const { return motor_rate_; }
     const SimOptions& options() const { return opt_; }
     const StateSpace& plant() const { return S_; }
 
 private:
     SimOptions opt_;
+    DriveCondition drive_;
+    Eigen::Index held_current_ = -1, motor_rate_ = -1, motor_angle_ = -1;
     StateSpace S_;        // linear plant, δq closed at 0
     Eigen::MatrixXd Cz_, Dz_;  // z_q = Cz x + Dz [F, M, v] (v: theta or current)
     Eigen::Index np_ = 0, nk_ = 0, n_ = 0, m_ = 0;

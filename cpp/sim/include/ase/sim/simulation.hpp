@@ -62,6 +62,44 @@ struct Stops {
     TravelStop fin, shaft;
 };
 
+// A timed fault (docs/simulation.md: Faults), active for start <= t < end.
+// Sensor faults act on the encoder reading (the "sensor" output of the open loops, the
+// controller's "alpha_meas" in the closed loop) at its sample instants, after the
+// encoder model, in list order:
+//   SensorStuck: frozen at the reading of the first sample in the window;
+//   SensorHold: refreshed only at the first sample at or after start + k value
+//     (value: the period [s] > 0), held in between (a slow or late sensor);
+//   SensorDropout: reads 0 (a lost signal: a zeroed bus frame, an open line);
+//   SensorBias: + value [rad];
+//   SensorNoiseBurst: + Gaussian white noise of RMS value [rad] >= 0 per sample, from
+//     the encoder's seeded generator.
+// Actuator faults (Loop::Plant and Loop::ClosedLoop) switch the loop's dynamics at
+// start and end exactly:
+//   CurrentLoss: motor current 0 (no EMA torque);
+//   StuckCurrent: motor current frozen at its value just before start;
+//   TorqueConstant: torque k_T value i (value: the factor, finite, >= 0); the drive's
+//     current limit T_peak/k_T of the nominal k_T stays;
+//   JammedShaft: the motor shaft locked where it is at start (θ_m constant, its rate set
+//     to 0; exact constraint), released at end with zero rate.
+// Current loss wins over a stuck current; torque-constant factors multiply.
+struct Fault {
+    enum class Kind {
+        SensorStuck, SensorHold, SensorDropout, SensorBias, SensorNoiseBurst,
+        CurrentLoss, StuckCurrent, TorqueConstant, JammedShaft
+    };
+    Kind kind = Kind::SensorStuck;
+    double start = 0;                                     // [s], >= 0
+    double end = std::numeric_limits<double>::infinity();  // [s], > start; inf = permanent
+    double value = 0;  // hold period [s], bias [rad], noise RMS [rad], k_T factor; else 0
+    bool is_sensor() const { return kind <= Kind::SensorNoiseBurst; }
+};
+
+// "stuck", "hold", "dropout", "bias", "noise_burst", "current_loss", "stuck_current",
+// "torque_constant", "jammed_shaft" (the names of every interface).
+std::string to_string(Fault::Kind k);
+// The kind of a name above; throws InvalidInput naming the allowed ones.
+Fault::Kind fault_kind(const std::string& name);
+
 // Rectangular force/moment pulse on the AE block (LCO initiation).
 struct Pulse {
     double start = 0;     // [s]
@@ -105,7 +143,8 @@ struct Controller {
 
 // Encoder model: uniform noise of ±noise_lsb LSB added to α, then quantisation. In the
 // closed loop it feeds "alpha_meas"; in Loop::Aeroelastic / Loop::Plant it is the "sensor"
-// output, sampled every hold_time (0 = the output interval) and held.
+// output, sampled every hold_time (0 = the output interval) and held. Sensor faults
+// (Fault) make the encoder sampled as the quantiser does.
 struct SensorOptions {
     bool quantise = false;
     double noise_lsb = 0;      // noise half-width in LSB (spec: 1); 0 = none
@@ -172,6 +211,10 @@ struct SimOptions {
     Recording recording;
     FlightSchedule schedule;
     Stops stops;  // none by default
+    std::vector<Fault> faults;  // none by default
+
+    bool has_sensor_faults() const;
+    bool has_fault(Fault::Kind kind) const;
 
     // Throws ase::InvalidInput naming the parameter, value and allowed range.
     void validate() const;
@@ -280,7 +323,9 @@ public:
     void advance_to(double t);
     double time() const;
     // Moves the clock to t (finite, >= 0) without integrating: the state is kept, the
-    // output / controller-sample grids continue from t. History kept.
+    // output / controller-sample grids continue from t. History kept. The actuator
+    // faults active at t apply from there (entering one takes its action at t: the
+    // current frozen, the shaft locked).
     void set_time(double t);
     // The map form of read_outputs (allocates).
     std::map<std::string, double> outputs() const;
@@ -299,7 +344,8 @@ public:
 
     // The complete dynamic state as an opaque blob: time, plant (and continuous
     // controller) states, mode, held inputs, discrete controller state, command and
-    // sensor samples, sample/output counters, encoder RNG, flight condition, stats.
+    // sensor samples, sample/output counters, encoder RNG, flight condition, stats,
+    // fault state (frozen and held values, the active actuator-fault condition).
     // Versioned header, the loop's dimensions and a checksum; restore_state throws
     // InvalidInput for a blob from another build, loop or model, or a corrupt one.
     // Restoring keeps the recorded history up to the saved time and drops later samples.
