@@ -189,16 +189,16 @@ def test_cli_bad_input_before_computation(cli, tmp_path):
 @pytest.mark.slow
 def test_reproduce_quick_all_cases_independent_of_jobs(tmp_path):
     """The main job on the quick grid: all thirteen cases in two worker processes, every
-    case's limits agreeing across the three routes; two of them again serially with a
-    fresh cache give identical tables."""
+    case's limits agreeing across the three routes; case 1 again serially with a fresh
+    cache gives identical tables (worker counts in general: test_determinism.py)."""
     from asecli.runner.reproduce import reproduce
 
     par = reproduce(tmp_path / "par", grid=QUICK, jobs=2, cache=StageCache(tmp_path / "c2"))
     assert [r["case"] for r in par["cases"]] == list(range(1, 14)) and not par["failed"]
     assert all(r["routes_agree"] for r in par["cases"]), [
         (r["case"], r["routes_max_dq"]) for r in par["cases"] if not r["routes_agree"]]
-    ser = reproduce(None, cases=(1, 10), grid=QUICK, jobs=1, cache=StageCache(tmp_path / "c1"))
-    assert _numbers(ser["cases"]) == _numbers([r for r in par["cases"] if r["case"] in (1, 10)])
+    ser = reproduce(None, cases=(1,), grid=QUICK, jobs=1, cache=StageCache(tmp_path / "c1"))
+    assert _numbers(ser["cases"]) == _numbers([r for r in par["cases"] if r["case"] == 1])
     text = (tmp_path / "par" / "report.md").read_text()
     assert "## Linear stability" in text and "## Nonlinear behaviour" in text
     assert "## Aerodynamic-model errors" in text and "### Case 13" in text
