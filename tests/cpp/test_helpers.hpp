@@ -11,6 +11,7 @@
 
 #include "ase/aeroelastic.hpp"
 #include "ase/model.hpp"
+#include "ase/state_space.hpp"
 
 namespace ase_test {
 
@@ -79,6 +80,20 @@ inline ase::ModelData lee_price_wong_section(ase::Regime regime = ase::Regime::I
 // a = -1/5, e = -1/10 (x_theta = e - a = 1/10), mu = 20, r^2 = 6/25, sigma = 2/5.
 inline ase::ModelData hodges_pierce_section(ase::Regime regime = ase::Regime::Incompressible) {
     return nondimensional_section(-0.2, 0.1, 6.0 / 25.0, 0.4, 20.0, regime);
+}
+
+// A one-state controller [theta_cmd, alpha_meas] -> u: u = c x_k + d α_meas, with x_k a
+// 60 rad/s lag of α_meas (theta_cmd unused), in the loop's signal names.
+inline ase::StateSpace lag_controller(double c, double d) {
+    ase::StateSpace K;
+    K.A = (Eigen::MatrixXd(1, 1) << -60.0).finished();
+    K.B = (Eigen::MatrixXd(1, 2) << 0.0, 60.0).finished();
+    K.C = (Eigen::MatrixXd(1, 1) << c).finished();
+    K.D = (Eigen::MatrixXd(1, 2) << 0.0, d).finished();
+    K.states = {"k0"};
+    K.inputs = {"theta_cmd", "alpha_meas"};
+    K.outputs = {"u"};
+    return K;
 }
 
 // Largest |x - y| / max(|y|, floor) over all entries.

@@ -33,17 +33,7 @@ ase::ModelData with_wagner_fit(ase::ModelData d, int terms) {
 // Model 1 at its flight point is stable for q in about [39, 1145] Pa, and unstable at
 // q = 0 (a pair of eigenvalues in the right half plane), so the Nyquist count starts
 // from P = 2. With c = d = 0 the controller is off.
-ase::StateSpace lag_controller(double c, double d) {
-    ase::StateSpace K;
-    K.A = (MatrixXd(1, 1) << -60.0).finished();
-    K.B = (MatrixXd(1, 2) << 0.0, 60.0).finished();
-    K.C = (MatrixXd(1, 1) << c).finished();
-    K.D = (MatrixXd(1, 2) << 0.0, d).finished();
-    K.states = {"k0"};
-    K.inputs = {"theta_cmd", "alpha_meas"};
-    K.outputs = {"u"};
-    return K;
-}
+using ase_test::lag_controller;
 const ase::SignalPairs kMeas = {{"alpha_meas", "alpha_meas"}};
 const ase::SignalPairs kCtrl = {{"u", "current"}};
 

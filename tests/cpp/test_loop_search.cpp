@@ -27,17 +27,7 @@ ase::AeroelasticModel model1() { return ase::AeroelasticModel(ase::load_model(as
 
 // A dynamic 2-input controller [theta_cmd, alpha_meas] -> u with feedthrough; with
 // gain -1 the loop on Model 1 at its flight point is stable for q in about [124, 1267] Pa.
-ase::StateSpace pitch_controller(double gain) {
-    ase::StateSpace K;
-    K.A = (MatrixXd(1, 1) << -60.0).finished();
-    K.B = (MatrixXd(1, 2) << 0.0, 60.0).finished();
-    K.C = (MatrixXd(1, 1) << -gain).finished();
-    K.D = (MatrixXd(1, 2) << 0.0, gain).finished();
-    K.states = {"k0"};
-    K.inputs = {"theta_cmd", "alpha_meas"};
-    K.outputs = {"u"};
-    return K;
-}
+ase::StateSpace pitch_controller(double gain) { return ase_test::lag_controller(-gain, gain); }
 
 const ase::SignalPairs kMeas = {{"alpha_meas", "alpha_meas"}};
 const ase::SignalPairs kCtrl = {{"u", "current"}};
