@@ -6,7 +6,9 @@ target_include_directories(ase_capi_objects PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 # toml++ header-only for the options text, as in ase::core.
-target_include_directories(ase_capi_objects PRIVATE ${TOMLPP_INCLUDE_DIR})
+# toml_document.hpp: the engine's one toml++ configuration and parse (private header).
+target_include_directories(ase_capi_objects PRIVATE ${TOMLPP_INCLUDE_DIR}
+                           ${PROJECT_SOURCE_DIR}/cpp/ase/src)
 target_link_libraries(ase_capi_objects PUBLIC ase::sim)
 target_compile_definitions(ase_capi_objects PRIVATE ASE_VERSION="${PROJECT_VERSION}")
 # Only the ase_* functions leave the shared libraries (ase.h marks them).

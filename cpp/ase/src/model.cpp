@@ -6,14 +6,7 @@
 #include <stdexcept>
 #include <sstream>
 
-#define TOML_HEADER_ONLY 1
-#define TOML_EXCEPTIONS 1
-// toml++ 3.3 asserts what its parser goes on to check: parse_key asserts that a table
-// header starts with a key character, so "[)odel]" or a control character there aborted
-// every build without NDEBUG (found by scripts/fuzz) where a release build reports the
-// parse error. Its assertions check input, not invariants: compiled out in every build.
-#define TOML_ASSERT(expr) static_cast<void>(0)
-#include <toml++/toml.h>
+#include "toml_document.hpp"
 
 #include "ase/atmosphere.hpp"
 #include "ase/errors.hpp"
@@ -278,15 +271,7 @@ void check_toml_text(const std::string& text, const std::string& source) {
 }
 
 ModelData parse_model(const std::string& text, const std::string& source) {
-    check_toml_text(text, source);
-    toml::table root;
-    try {
-        root = toml::parse(text, source);
-    } catch (const toml::parse_error& e) {
-        std::ostringstream msg;
-        msg << source << ":" << e.source().begin.line << ": malformed TOML: " << e.description();
-        throw InvalidInput(msg.str());
-    }
+    toml::table root = detail::parse_toml_document(text, source);
     const ModelSchema& schema = model_schema();
     std::vector<std::string> tables;
     for (const SchemaTable& t : schema.tables) tables.push_back(t.name);

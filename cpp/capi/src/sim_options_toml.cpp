@@ -8,11 +8,7 @@
 #include <utility>
 #include <vector>
 
-#define TOML_HEADER_ONLY 1
-#define TOML_EXCEPTIONS 1
-// as in cpp/ase/src/model.cpp: toml++ 3.3's assertions check input its parser reports
-#define TOML_ASSERT(expr) static_cast<void>(0)
-#include <toml++/toml.h>
+#include "toml_document.hpp"
 
 #include "ase/errors.hpp"
 #include "ase/model.hpp"
@@ -191,15 +187,7 @@ sim::Loop loop_of(const std::string& s) {
 }  // namespace
 
 sim::SimOptions parse_sim_options(const std::string& text, const std::string& source) {
-    check_toml_text(text, source);
-    toml::table root;
-    try {
-        root = toml::parse(text, source);
-    } catch (const toml::parse_error& e) {
-        std::ostringstream msg;
-        msg << source << ":" << e.source().begin.line << ": malformed TOML: " << e.description();
-        throw InvalidInput(msg.str());
-    }
+    toml::table root = ase::detail::parse_toml_document(text, source);
     sim::SimOptions o;
     // A harness reads the outputs itself: no history unless asked for.
     o.recording.kind = sim::Recording::Kind::None;
