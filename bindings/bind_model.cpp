@@ -287,6 +287,14 @@ void asepy::bind_model(py::module_& m) {
                                         py::arg("phi") = Eigen::MatrixXd(s.phi)));
             return out;
         })
+        .def("finite_span", [](const AeroelasticModel& a) -> py::object {
+            // aero.finite_span of a modal model (docs/beam.md), None when off.
+            const AeroelasticModel::Modal* m = a.modal();
+            if (!m || a.data().aero.finite_span == "none") return py::none();
+            return py::dict(py::arg("correction") = a.data().aero.finite_span,
+                            py::arg("aspect_ratio") = m->finite_span_aspect_ratio,
+                            py::arg("lift_slope_factor") = m->lift_slope_factor);
+        })
         .def("mass", &AeroelasticModel::mass)
         .def("damping", &AeroelasticModel::damping)
         .def("stiffness", &AeroelasticModel::stiffness)

@@ -32,6 +32,7 @@ add_executable(ase_tests
   test_beam_aero.cpp
   test_aero_reduction.cpp
   test_modal_file.cpp
+  test_fin_shaft.cpp
 )
 target_link_libraries(ase_tests PRIVATE ase::core GTest::gtest_main)
 # Two batches per binary keep both cores busy; file-local helpers must not share names

@@ -62,6 +62,22 @@ TEST(Theodorsen, MatchesPublishedTable) {
     }
 }
 
+// The engine takes the Bessel functions from POSIX j0/j1/y0/y1 for speed; the standard
+// library's cyl_bessel_j/cyl_neumann (an independent implementation) give the same C(k)
+// over the reduced frequencies the analyses reach.
+TEST(Theodorsen, EqualsTheStandardLibrarysBesselFunctions) {
+    int compared = 0;
+    for (double lg = -4.0; lg <= 3.0; lg += 0.01) {
+        const double k = std::pow(10.0, lg);
+        const cd H0(std::cyl_bessel_j(0.0, k), -std::cyl_neumann(0.0, k));
+        const cd H1(std::cyl_bessel_j(1.0, k), -std::cyl_neumann(1.0, k));
+        const cd C = H1 / (H1 + cd(0.0, 1.0) * H0);
+        EXPECT_LE(std::abs(ase::theodorsen(k) - C), 1e-13 * std::abs(C)) << "k = " << k;
+        ++compared;
+    }
+    EXPECT_EQ(compared, 701);
+}
+
 TEST(Theodorsen, LimitsAtZeroAndInfinity) {
     EXPECT_EQ(ase::theodorsen(0.0), cd(1.0, 0.0));
     // Continuity at 0: C(k) = 1 - O(k log k).

@@ -10,6 +10,7 @@ and the p-k flutter point; off against the engine without the key, bit for bit.
 """
 import contextlib
 import functools
+import json
 import math
 import warnings
 
@@ -229,3 +230,25 @@ def test_refused_on_a_typical_section_and_the_cli_says_so(tmp_path):
     assert out.returncode == 2
     assert out.stdout == "" and len(out.stderr.strip().splitlines()) == 1
     assert "aero.finite_span" in out.stderr
+
+
+def test_flutter_json_reports_the_correction(tmp_path):
+    """`asecli flutter --json` names the correction, the aspect ratio it used and κ (the
+    factor on every strip, as the strips list it; Helmbold's at that A); null when off."""
+    wing, _ = _wing()
+    path = tmp_path / "goland_helmbold.toml"
+    path.write_text(GOLAND.read_text() + "\n[aero]\n" + HELMBOLD + "\n")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", AsecliWarning)
+        out = run_cli("flutter", str(path), "--vary", "speed", "--method", "pk",
+                      "--range", "100", "250", "--json")
+        off = run_cli("flutter", str(GOLAND), "--vary", "speed", "--method", "pk",
+                      "--range", "100", "250", "--json")
+    assert out.returncode == 0, out.stderr
+    fs = json.loads(out.stdout)["finite_span"]
+    assert fs is not None and fs["correction"] == "helmbold"
+    assert fs["aspect_ratio"] == pytest.approx(2 * wing.span / wing.chord, rel=1e-14)
+    assert fs["lift_slope_factor"] == pytest.approx(helmbold(fs["aspect_ratio"]), rel=1e-14)
+    assert fs["lift_slope_factor"] == _factor(goland(HELMBOLD))
+    assert off.returncode == 0, off.stderr
+    assert json.loads(off.stdout)["finite_span"] is None

@@ -101,6 +101,34 @@ def test_freeplay_pulse_run_reproduces_asecli_simulate(ae_fmu, cli, model1_path)
     assert got.frequency_hz == pytest.approx(want["frequency_hz"], rel=1e-3)
 
 
+def test_pivoted_beam_fin_fmu_reproduces_asecli_simulate(cli, tmp_path):
+    """A [beam] fin on its shaft (data/models/fin_beam.toml, freeplay at the shaft) as an
+    FMU: FMPy's validator accepts it, and under FMPy's master a moment pulse settles into
+    the same LCO as ``asecli simulate`` (the stable branch of the DF, near 0.71°, 3.15 Hz)."""
+    from conftest import MODELS
+    from fmpy import simulate_fmu
+    from fmpy.validation import validate_fmu
+
+    model, pulse = MODELS / "fin_beam.toml", 5.0  # [N m] enough to reach the stable LCO
+    fmu = tmp_path / "fin_beam.fmu"
+    r = cli("export-fmu", model, "--q", Q, "--freeplay-deg", FP, "-o", fmu)
+    assert r.returncode == 0, r.stderr
+    assert validate_fmu(str(fmu)) == []
+    u = np.array([(0.0, 0.0, pulse), (0.01, 0.0, pulse), (0.01, 0.0, 0.0), (T_END, 0.0, 0.0)],
+                 dtype=[("time", float), ("F_ext", float), ("M_ext", float)])
+    run = simulate_fmu(str(fmu), stop_time=T_END, output_interval=STEP, step_size=STEP,
+                       input=u, output=["gap", "alpha", "h"])
+    ref = cli("simulate", model, "--q", Q, "--freeplay-deg", FP, "--pulse-moment", pulse,
+              "--pulse-ms", 10, "--t-end", T_END, "--no-sensitivity", "--json")
+    assert ref.returncode == 0, ref.stderr
+    want = json.loads(ref.stdout)["lco"]
+    got = _lco(run, FP)
+    assert want["status"] == "lco" and got.status == "lco"
+    assert got.amplitude_deg > 2 * FP  # the stable LCO, well beyond the freeplay edge
+    assert got.amplitude_deg == pytest.approx(want["amplitude_deg"], rel=1e-3)
+    assert got.frequency_hz == pytest.approx(want["frequency_hz"], rel=1e-3)
+
+
 def test_closed_loop_fmu_reproduces_asecli_simulate_case(closed, cli, tmp_path):
     """Case 1 with its controller, 0.05° freeplay, quantised noisy encoder, 1° step: the
     FMU's history equals ``asecli simulate --case 1``'s (same sample instants, noise seed)."""
@@ -267,6 +295,19 @@ def test_cli_bad_input_exit_2(cli, model1_path, tmp_path, args, expect):
     r = cli("export-fmu", model1_path, *args, "-o", tmp_path / "x.fmu")
     assert r.returncode == 2, r.stderr
     assert expect in r.stderr and "Traceback" not in r.stderr
+    assert not (tmp_path / "x.fmu").exists()
+
+
+def test_cli_refuses_a_clamped_wing_naming_its_file(cli, tmp_path):
+    """A clamped [beam] (a wing) has no shaft for the freeplay: exit 2, one line naming the
+    user's model file (not the FMU's scratch copy), no file written."""
+    from conftest import MODELS
+
+    wing = MODELS / "goland_wing.toml"
+    r = cli("export-fmu", wing, "-o", tmp_path / "x.fmu")
+    assert r.returncode == 2, r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+    assert str(wing) in r.stderr and "asecli-fmu-" not in r.stderr and "shaft" in r.stderr
     assert not (tmp_path / "x.fmu").exists()
 
 

@@ -139,11 +139,13 @@ double finite_span_aspect_ratio(const AeroOptions& o,
 }
 
 // aero.finite_span on the strips: every section's circulatory forces scaled by the one
-// lift-curve slope ratio (validated: "none" or "helmbold").
-void apply_finite_span(const AeroOptions& o, std::vector<AeroelasticModel::Strip>& strips) {
+// lift-curve slope ratio (validated: "none" or "helmbold"), kept with the modes.
+void apply_finite_span(const AeroOptions& o, AeroelasticModel::Modal& modal) {
     if (o.finite_span == "none") return;
-    const double factor = helmbold_lift_slope_factor(finite_span_aspect_ratio(o, strips));
-    for (AeroelasticModel::Strip& s : strips) s.section.lift_slope_factor = factor;
+    modal.finite_span_aspect_ratio = finite_span_aspect_ratio(o, modal.strips);
+    modal.lift_slope_factor = helmbold_lift_slope_factor(modal.finite_span_aspect_ratio);
+    for (AeroelasticModel::Strip& s : modal.strips)
+        s.section.lift_slope_factor = modal.lift_slope_factor;
 }
 
 }  // namespace
@@ -162,7 +164,7 @@ AeroelasticModel::AeroelasticModel(ModelData data) : data_(std::move(data)) {
         return;
     }
     Modal modal = data_.beam ? modal_model(*data_.beam) : modal_model(*data_.modal);
-    apply_finite_span(data_.aero, modal.strips);
+    apply_finite_span(data_.aero, modal);
     modal_ = std::make_shared<const Modal>(std::move(modal));
     projection_ = std::make_shared<const detail::StripProjection>(modal_->strips);
     // The compressible and supersonic indicial functions are selected (and fitted) for one

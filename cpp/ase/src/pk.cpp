@@ -40,53 +40,186 @@ std::string nearest_mode(const std::vector<std::pair<double, std::string>>& mode
     return it->second;
 }
 
+// One eigenvalue of A = [0 I; −Km −Cm] continued as Km and Cm change with ω: Newton's
+// method on T(λ) = λ² I + λ Cm + Km (A's eigenvalues are T's), an n × n complex
+// factorisation per step instead of A's 2n × 2n real Schur form. Without an eigenvector
+// estimate the step is Newton's on det T, λ ← λ − 1/tr(T(λ)⁻¹ T'(λ)); once one is known
+// (the dominant column of T⁻¹ T' near the eigenvalue), the step is Newton's on
+// T(λ) x = 0 with x_k = 1, which needs one solve instead of n: u = T(λ)⁻¹ T'(λ) x,
+// λ ← λ − 1/u_k, x ← u/u_k, and x carries over to the next ω. Both converge
+// quadratically at a simple eigenvalue: converged when the error left after a step,
+// e ≈ c |δ|² with c the largest |δ_{k+1}|/|δ_k|² measured on this root (times 10), is
+// below 1e-14 relative, so a start already close stops after one step instead of taking
+// another that only confirms it. std::nullopt when it does not settle in a few steps (a
+// near-double eigenvalue converges only linearly: the caller's full eigendecomposition
+// decides there).
+class EigenvalueContinuation {
+public:
+    explicit EigenvalueContinuation(Eigen::Index n)
+        : lu_(n), lur_(2 * n), T_(n, n), dT_(n, n), W_(n, n), R_(2 * n, 2 * n), x_(n), u_(n),
+          b_(2 * n) {}
+
+    std::optional<cd> solve(const Eigen::MatrixXd& Km, const Eigen::MatrixXd& Cm, cd lambda) {
+        double last = 0;  // |δ| of the previous step
+        const Eigen::Index n = Km.rows();
+        for (int step = 0; step < 8; ++step) {
+            const cd l2 = lambda * lambda;
+            cd inverse_step;  // −1/δ
+            if (have_x_) {
+                // T(λ) u = T'(λ) x as the real system [Re T −Im T; Im T Re T]: the same
+                // solution, faster here than the complex factorisation, whose pivot search
+                // takes a hypot per entry.
+                R_.topLeftCorner(n, n) = Km + lambda.real() * Cm;
+                R_.topLeftCorner(n, n).diagonal().array() += l2.real();
+                R_.bottomLeftCorner(n, n) = lambda.imag() * Cm;
+                R_.bottomLeftCorner(n, n).diagonal().array() += l2.imag();
+                R_.topRightCorner(n, n) = -R_.bottomLeftCorner(n, n);
+                R_.bottomRightCorner(n, n) = R_.topLeftCorner(n, n);
+                u_.noalias() = Cm * x_;
+                u_ += 2.0 * lambda * x_;
+                b_.head(n) = u_.real();
+                b_.tail(n) = u_.imag();
+                lur_.compute(R_);
+                b_ = lur_.solve(b_);
+                u_.real() = b_.head(n);
+                u_.imag() = b_.tail(n);
+                inverse_step = u_(k_);
+            } else {
+                T_ = Km.cast<cd>() + lambda * Cm.cast<cd>();
+                T_.diagonal().array() += l2;
+                dT_ = Cm.cast<cd>();
+                dT_.diagonal().array() += 2.0 * lambda;
+                lu_.compute(T_);
+                W_ = lu_.solve(dT_);
+                inverse_step = W_.trace();
+            }
+            // T exactly singular: lambda is the eigenvalue.
+            if (!std::isfinite(inverse_step.real()) || !std::isfinite(inverse_step.imag()))
+                return lambda;
+            if (inverse_step == 0.0) break;
+            const cd delta = -1.0 / inverse_step;
+            lambda += delta;
+            if (have_x_) {
+                x_ = u_ / inverse_step;
+            } else {
+                Eigen::Index col = 0;
+                W_.colwise().squaredNorm().maxCoeff(&col);
+                x_ = W_.col(col);
+                x_.cwiseAbs2().maxCoeff(&k_);
+                x_ /= x_(k_);
+                have_x_ = true;
+            }
+            const double d = std::abs(delta), tol = 1e-14 * (1.0 + std::abs(lambda));
+            if (d <= tol) return lambda;
+            if (step > 0 && d < last) curvature_ = std::max(curvature_, 10.0 * d / (last * last));
+            if (curvature_ > 0 && curvature_ * d * d <= tol) return lambda;
+            last = d;
+        }
+        have_x_ = false;
+        return std::nullopt;
+    }
+
+    // Forget the eigenvector and the convergence constant (the next solve follows another
+    // eigenvalue).
+    void restart() {
+        have_x_ = false;
+        curvature_ = 0;
+    }
+
+private:
+    Eigen::PartialPivLU<Eigen::MatrixXcd> lu_;
+    Eigen::PartialPivLU<Eigen::MatrixXd> lur_;
+    Eigen::MatrixXcd T_, dT_, W_;
+    Eigen::MatrixXd R_;
+    Eigen::VectorXcd x_, u_;
+    Eigen::VectorXd b_;
+    Eigen::Index k_ = 0;  // the component fixed at 1
+    bool have_x_ = false;
+    double curvature_ = 0;
+};
+
 // What the p-k iterations of one model share: the structural matrices and the in-vacuo
 // modes (their frequencies start the roots, their labels name them), computed once per
-// search rather than at every speed.
+// search rather than at every speed, and the iterations' workspace (one search runs its
+// iterations one after another).
 struct PkStructure {
     Eigen::MatrixXd Minv, K0, C0;
     std::vector<std::pair<double, std::string>> modes;
+    Eigen::MatrixXd A, Km, Cm;
+    Eigen::EigenSolver<Eigen::MatrixXd> eigen;
+    EigenvalueContinuation continuation;
     explicit PkStructure(const AeroelasticModel& m)
         : Minv(detail::inverse_of(m.mass())),
           K0(m.stiffness()),
           C0(m.damping()),
-          modes(structural_modes(m)) {}
+          modes(structural_modes(m)),
+          A(Eigen::MatrixXd::Zero(2 * m.n_dof(), 2 * m.n_dof())),
+          Km(m.n_dof(), m.n_dof()),
+          Cm(m.n_dof(), m.n_dof()),
+          eigen(2 * m.n_dof()),
+          continuation(m.n_dof()) {}
 };
 
-// One p-k root continued from the frequency guess omega, with the eigenvalues of the
-// converged iteration's matrix (the starts of pk_roots' further roots).
-struct PkFixedPoint {
-    cd p;
-    Eigen::VectorXcd eigenvalues;
-};
-PkFixedPoint pk_iterate(const AeroelasticModel& m, const PkStructure& s, double U, double q,
-                        double omega) {
+// One p-k root continued from the frequency guess omega. The first iteration takes, of all
+// the eigenvalues of A(ω), the one whose frequency is nearest ω; the later ones continue
+// that eigenvalue as ω moves (EigenvalueContinuation), falling back to the
+// nearest-frequency choice where the continuation does not settle. The root's p is a
+// fixed point ω = Im p of whichever eigenvalue it follows.
+cd pk_iterate(const AeroelasticModel& m, PkStructure& s, double U, double q, double omega) {
     const Eigen::Index nd = m.n_dof();
-    Eigen::MatrixXd A = Eigen::MatrixXd::Zero(2 * nd, 2 * nd);
-    A.topRightCorner(nd, nd).setIdentity();
-    Eigen::EigenSolver<Eigen::MatrixXd> es(2 * nd);
+    Eigen::MatrixXd &A = s.A, &Km = s.Km, &Cm = s.Cm;
+    Eigen::EigenSolver<Eigen::MatrixXd>& es = s.eigen;
+    EigenvalueContinuation& continuation = s.continuation;
+    continuation.restart();
     // The fixed point ω = g(ω) = Im p(ω) converges linearly; once two iterates are known,
     // the secant step on g(ω) − ω is taken instead when it lands no farther from the plain
     // step's g(ω) than that step's length (the root followed stays the one the plain
     // iteration approaches, in fewer evaluations of Q).
     double w_prev = 0, g_prev = 0;
     bool have_prev = false;
+    // The followed eigenvalue at the last two ω evaluated: the next start is their linear
+    // extrapolation to the new ω (fewer Newton steps than starting from the last one).
+    struct Followed {
+        cd lambda;
+        double omega;
+    };
+    std::optional<Followed> followed, followed_prev;
     for (int it = 0; it < 500; ++it) {
         const double w = std::max(omega, 1e-6);
         const Eigen::MatrixXcd Q = m.exact_force(U, w);
-        A.bottomLeftCorner(nd, nd).noalias() = -s.Minv * (s.K0 - q * Q.real());
-        A.bottomRightCorner(nd, nd).noalias() = -s.Minv * (s.C0 - (q / w) * Q.imag());
-        es.compute(A, false);
-        if (es.info() != Eigen::Success)
-            throw NumericalError("p-k: eigenvalue computation did not converge at U = " +
-                                 std::to_string(U) + " m/s");
-        cd best = es.eigenvalues()[0];
-        for (Eigen::Index i = 1; i < 2 * nd; ++i)
-            if (std::abs(es.eigenvalues()[i].imag() - w) < std::abs(best.imag() - w))
-                best = es.eigenvalues()[i];
+        Km.noalias() = s.Minv * (s.K0 - q * Q.real());
+        Cm.noalias() = s.Minv * (s.C0 - (q / w) * Q.imag());
+        std::optional<cd> next_root;
+        if (followed) {
+            cd guess = followed->lambda;
+            if (followed_prev && followed->omega != followed_prev->omega)
+                guess += (followed->lambda - followed_prev->lambda) *
+                         ((w - followed->omega) / (followed->omega - followed_prev->omega));
+            next_root = continuation.solve(Km, Cm, guess);
+        }
+        if (!next_root) {
+            // A in the states (η, η̇/ω), similar to [0 I; −Km −Cm]: the same eigenvalues,
+            // with entries of one magnitude (the Schur form takes fewer steps).
+            A.topRightCorner(nd, nd) = Eigen::MatrixXd::Identity(nd, nd) * w;
+            A.bottomLeftCorner(nd, nd) = -Km / w;
+            A.bottomRightCorner(nd, nd) = -Cm;
+            es.compute(A, false);
+            if (es.info() != Eigen::Success)
+                throw NumericalError("p-k: eigenvalue computation did not converge at U = " +
+                                     std::to_string(U) + " m/s");
+            cd nearest = es.eigenvalues()[0];
+            for (Eigen::Index i = 1; i < 2 * nd; ++i)
+                if (std::abs(es.eigenvalues()[i].imag() - w) < std::abs(nearest.imag() - w))
+                    nearest = es.eigenvalues()[i];
+            next_root = nearest;
+            continuation.restart();
+            followed.reset();  // a jump: no extrapolation across it
+        }
+        const cd best = *next_root;
+        followed_prev = followed;
+        followed = Followed{cd(best.real(), std::abs(best.imag())), w};
         const double w_new = std::abs(best.imag());
-        if (std::abs(w_new - omega) <= 1e-11 * (1.0 + omega))
-            return {cd(best.real(), w_new), es.eigenvalues()};
+        if (std::abs(w_new - omega) <= 1e-11 * (1.0 + omega)) return cd(best.real(), w_new);
         double next = w_new;
         if (have_prev) {
             const double h = w_new - omega, h_prev = g_prev - w_prev;
@@ -104,6 +237,24 @@ PkFixedPoint pk_iterate(const AeroelasticModel& m, const PkStructure& s, double 
     }
     throw NumericalError("p-k iteration did not converge at U = " + std::to_string(U) +
                          " m/s, q = " + std::to_string(q) + " Pa");
+}
+
+// All eigenvalues of A at the converged root p (ω = Im p): the starts of pk_roots'
+// further roots.
+Eigen::VectorXcd eigenvalues_at(const AeroelasticModel& m, const PkStructure& s, double U,
+                                double q, cd p) {
+    const Eigen::Index nd = m.n_dof();
+    const double w = std::max(p.imag(), 1e-6);
+    const Eigen::MatrixXcd Q = m.exact_force(U, w);
+    Eigen::MatrixXd A = Eigen::MatrixXd::Zero(2 * nd, 2 * nd);
+    A.topRightCorner(nd, nd).setIdentity();
+    A.bottomLeftCorner(nd, nd).noalias() = -s.Minv * (s.K0 - q * Q.real());
+    A.bottomRightCorner(nd, nd).noalias() = -s.Minv * (s.C0 - (q / w) * Q.imag());
+    const Eigen::EigenSolver<Eigen::MatrixXd> es(A, false);
+    if (es.info() != Eigen::Success)
+        throw NumericalError("p-k: eigenvalue computation did not converge at U = " +
+                             std::to_string(U) + " m/s");
+    return es.eigenvalues();
 }
 
 // Eigenvalues of a 2 x 2 complex matrix in closed form (the order the k-method's branches
@@ -193,7 +344,7 @@ void check_range(double fixed, double start, double lo, double hi, bool vary_spe
 
 namespace {
 
-std::vector<PkRoot> roots_of(const AeroelasticModel& m, const PkStructure& s, double U,
+std::vector<PkRoot> roots_of(const AeroelasticModel& m, PkStructure& s, double U,
                              double rho) {
     require(std::isfinite(U) && U > 0, "speed [m/s]", U, "> 0");
     require(std::isfinite(rho), "density [kg/m^3]", rho, "finite");
@@ -210,28 +361,40 @@ std::vector<PkRoot> roots_of(const AeroelasticModel& m, const PkStructure& s, do
     // Only then, the other oscillatory eigenvalues of each converged iteration's matrix
     // start further iterations, and the distinct roots they reach are appended; a start
     // that does not converge adds nothing (the modes' own must).
+    // Two modes' iterations that converge to one root leave one matrix: its eigenvalues
+    // are taken once, and a start equal to one already listed is not listed again.
     std::vector<double> starts;
     auto add_starts = [&](const Eigen::VectorXcd& e) {
-        for (Eigen::Index i = 0; i < e.size(); ++i)
-            if (e[i].imag() > 0 && !known(e[i])) starts.push_back(e[i].imag());
+        for (Eigen::Index i = 0; i < e.size(); ++i) {
+            const double w = e[i].imag();
+            if (w <= 0 || known(e[i])) continue;
+            if (std::none_of(starts.begin(), starts.end(), [&](double x) {
+                    return std::abs(x - w) <= 1e-12 * (1.0 + w);
+                }))
+                starts.push_back(w);
+        }
     };
-    std::vector<Eigen::VectorXcd> converged;
     std::size_t distinct = 0;
     for (const auto& [w0, label] : s.modes) {
-        PkFixedPoint f = pk_iterate(m, s, U, q, w0);
-        if (!known(f.p)) ++distinct;
-        out.push_back({f.p, frequency_hz(f.p), damping_ratio(f.p)});
-        converged.push_back(std::move(f.eigenvalues));
+        const cd p = pk_iterate(m, s, U, q, w0);
+        if (!known(p)) ++distinct;
+        out.push_back({p, frequency_hz(p), damping_ratio(p)});
     }
     if (distinct == out.size()) return out;
-    for (const Eigen::VectorXcd& e : converged) add_starts(e);
+    const std::vector<PkRoot> own = out;
+    for (std::size_t i = 0; i < own.size(); ++i) {
+        const bool repeated = std::any_of(own.begin(), own.begin() + i, [&](const PkRoot& r) {
+            return std::abs(r.p - own[i].p) <= 1e-12 * (1.0 + std::abs(r.p));
+        });
+        if (!repeated) add_starts(eigenvalues_at(m, s, U, q, own[i].p));
+    }
     const std::size_t cap = 4 * out.size();  // starts tried beyond the modes' own
     for (std::size_t k = 0; k < starts.size() && k < cap; ++k) {
         try {
-            const PkFixedPoint f = pk_iterate(m, s, U, q, starts[k]);
-            if (known(f.p)) continue;
-            out.push_back({f.p, frequency_hz(f.p), damping_ratio(f.p)});
-            add_starts(f.eigenvalues);
+            const cd p = pk_iterate(m, s, U, q, starts[k]);
+            if (known(p)) continue;
+            out.push_back({p, frequency_hz(p), damping_ratio(p)});
+            add_starts(eigenvalues_at(m, s, U, q, p));
         } catch (const NumericalError&) {
         }
     }
@@ -241,13 +404,14 @@ std::vector<PkRoot> roots_of(const AeroelasticModel& m, const PkStructure& s, do
 }  // namespace
 
 std::vector<PkRoot> pk_roots(const AeroelasticModel& m, double U, double rho) {
-    return roots_of(m, PkStructure(m), U, rho);
+    PkStructure s(m);
+    return roots_of(m, s, U, rho);
 }
 
 SearchResult pk_flutter(const AeroelasticModel& m, bool vary_speed, double fixed, double start,
                         double lo, double hi, const SearchOptions& o) {
     check_range(fixed, start, lo, hi, vary_speed);
-    const PkStructure s(m);
+    PkStructure s(m);
     // (speed, density) of a point of the search.
     auto condition = [&](double x) {
         return vary_speed ? std::pair{x, fixed} : std::pair{fixed, 2.0 * x / (fixed * fixed)};
@@ -290,7 +454,7 @@ SearchResult pk_flutter(const AeroelasticModel& m, bool vary_speed, double fixed
         detail::CountedFunction damping([&](double x) {
             const auto [U, rho] = condition(x);
             const double q = 0.5 * rho * U * U;  // as roots_of
-            return margin.counted(pk_iterate(m, s, U, q, s.modes[j].first).p.real(), x);
+            return margin.counted(pk_iterate(m, s, U, q, s.modes[j].first).real(), x);
         });
         const double x = detail::refine_root(damping, b.a, b.b, roots_at(b.a)[j].p.real(),
                                              roots_at(b.b)[j].p.real(), o.tolerance,

@@ -1,6 +1,7 @@
 #include "ase/theodorsen.hpp"
 
 #include <cmath>
+#include <math.h>  // POSIX j0, j1, y0, y1
 
 #include "ase/errors.hpp"
 
@@ -9,9 +10,12 @@ namespace ase {
 std::complex<double> theodorsen(double k) {
     require(std::isfinite(k) && k >= 0, "reduced frequency k", k, ">= 0");
     if (k == 0.0) return {1.0, 0.0};
-    // Hankel functions of the second kind: H_n(2) = J_n - i Y_n.
-    const std::complex<double> H0(std::cyl_bessel_j(0.0, k), -std::cyl_neumann(0.0, k));
-    const std::complex<double> H1(std::cyl_bessel_j(1.0, k), -std::cyl_neumann(1.0, k));
+    // Hankel functions of the second kind: H_n(2) = J_n - i Y_n. The POSIX integer-order
+    // Bessel functions, not std::cyl_bessel_j/cyl_neumann: those compute J and Y together
+    // at each of their four calls, 12 times the cost (0.49 against 0.04 µs per C(k), most
+    // of a p-k iteration's aerodynamics); C(k) agrees to 1e-13 (tests/cpp/test_theodorsen.cpp).
+    const std::complex<double> H0(::j0(k), -::y0(k));
+    const std::complex<double> H1(::j1(k), -::y1(k));
     const std::complex<double> i(0.0, 1.0);
     return H1 / (H1 + i * H0);
 }

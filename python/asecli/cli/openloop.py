@@ -179,6 +179,7 @@ def cmd_flutter(a):
     r["converted_inputs"] = m.converted_inputs()
     r["modes"] = m.natural_frequencies_hz()  # in-vacuo natural frequencies [Hz]
     r["states"] = m.state_count()
+    r["finite_span"] = m.finite_span()  # None unless [aero] finite_span is set
     r["aero_reduction"] = red = m.aero_reduction()  # None unless [aero] reduction is set
     if red:
         for side in ("upper", "lower"):

@@ -80,6 +80,12 @@ class Model:
         c = self.flight()
         return int(self.engine.state_space(c.speed, c.density).A.shape[0])
 
+    def finite_span(self) -> dict | None:
+        """The ``[aero] finite_span`` correction of a ``[beam]``'s strips (docs/beam.md), None
+        when off: ``correction``, the ``aspect_ratio`` it used (given, or from the strips) and
+        ``lift_slope_factor`` κ = C_Lα / 2π, the factor on every strip's circulatory forces."""
+        return self.engine.finite_span()
+
     def aero_reduction(self) -> dict | None:
         """The ``[aero] reduction`` of a ``[beam]`` (docs/beam.md), None when off: ``form``,
         ``lags``, ``lag_roots`` (in p̄ = s b / U, b = ``semichord`` [m]), ``k_max``, ``fit_error`` (max over

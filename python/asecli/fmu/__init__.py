@@ -286,7 +286,10 @@ def export_fmu(target, out, *, loop: Optional[str] = None, controller=None,
             shutil.copyfile(controller, res / "K.json")
             head += f"controller = {_toml_value(str(res / 'K.json'))}\n"
         # The binary checks every option now, as the FMU will at initialisation.
-        desc = _describe(binary, res / "model.toml", head + base)
+        try:
+            desc = _describe(binary, res / "model.toml", head + base)
+        except InvalidInput as e:  # name the user's file, not the scratch copy
+            raise InvalidInput(str(e).replace(str(res / "model.toml"), str(model_path))) from None
         items = desc["integrator_items"]
         digest = hashlib.sha256()
         for f in sorted(res.iterdir()):

@@ -124,6 +124,10 @@ public:
         // (empty without a shaft), and the k_shaft the modes were computed with.
         Eigen::VectorXd shaft_pitch;
         double k_shaft = 0;
+        // aero.finite_span's aspect ratio (given, or from the strips) and the lift-curve
+        // slope ratio every strip's circulatory forces are scaled by; 0 and 1 when off.
+        double finite_span_aspect_ratio = 0;
+        double lift_slope_factor = 1;
     };
     // The modes and strips of a modal model ([beam] or [modal]); null for the typical section.
     const Modal* modal() const { return modal_.get(); }
