@@ -194,8 +194,8 @@ void asepy::bind_model(py::module_& m) {
         .def_property_readonly("root", [](const ModalFile& f) {
             return f.root == BeamRoot::Pivot ? "pivot" : "clamped";
         })
-        .def_readonly("frequency", &ModalFile::frequency)
-        .def_readonly("damping_ratio", &ModalFile::damping_ratio)
+        .def_readwrite("frequency", &ModalFile::frequency)
+        .def_readwrite("damping_ratio", &ModalFile::damping_ratio)
         .def_property_readonly("strips", [](const ModalFile& f) {
             // Columns y, width, chord, elastic_axis: one row per strip.
             Eigen::MatrixXd out(static_cast<Eigen::Index>(f.strips.size()), 4);
@@ -221,8 +221,10 @@ void asepy::bind_model(py::module_& m) {
             "regime", [](const ModelData& d) { return to_string(d.regime); },
             [](ModelData& d, const std::string& s) { d.regime = regime_from_string(s); })
         .def_readwrite("structure", &ModelData::structure)
-        .def_readonly("beam", &ModelData::beam)
-        .def_readonly("modal", &ModelData::modal)
+        // Writable, as the frequencies and damping of ModalFile: a copy of the data with
+        // changed modes is a model rebuilt with them (robust flutter's perturbed model).
+        .def_readwrite("beam", &ModelData::beam)
+        .def_readwrite("modal", &ModelData::modal)
         .def_readwrite("actuator", &ModelData::actuator)
         .def_readwrite("sensor", &ModelData::sensor)
         .def_readwrite("flight", &ModelData::flight)

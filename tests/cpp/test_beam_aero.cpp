@@ -85,7 +85,27 @@ TEST(BeamAero, TypicalSectionAnalysesRefuseAModalModel) {
     EXPECT_FALSE(m.typical_section());
     EXPECT_THROW(m.with_pitch_stiffness(10.0), ase::InvalidInput);
     EXPECT_THROW(ase::DescribingFunctionLco(m, 100.0, 1000.0), ase::InvalidInput);
-    EXPECT_THROW(ase::real_mu_peaks(m.dq_lft(100.0, 0.0), {1.0, 2.0}), ase::InvalidInput);
+}
+
+// The real-μ sweep on the six δq channels (δq I6): the smallest positive destabilising δq
+// where an eigenvalue of M(jω) is real is the μ-method search's first boundary, flutter
+// below the divergence, at its frequency.
+TEST(BeamAero, RealMuSweepOnSixChannelsIsTheMuSearchsBoundary) {
+    const ase::AeroelasticModel m(wing());
+    const ase::DqLft lft = m.dq_lft(137.0, 0.0);
+    ASSERT_EQ(lft.channels, 6);
+    ase::SearchOptions o;
+    o.tolerance = 1e-4;
+    const ase::SearchResult mu = ase::mu_search(lft, 0.0, 3e4, o);
+    ASSERT_TRUE(mu.upper);
+    std::vector<double> w(600);
+    for (std::size_t k = 0; k < w.size(); ++k) w[k] = 1.0 + 0.5 * static_cast<double>(k);
+    const ase::RealMuPeaks peaks = ase::real_mu_peaks(lft, w);
+    ASSERT_TRUE(peaks.positive);
+    EXPECT_NEAR(peaks.positive->delta_q, mu.upper->q, 1e-6 * mu.upper->q + 2e-4);
+    EXPECT_NEAR(peaks.positive->omega, 2 * M_PI * mu.upper->frequency_hz,
+                1e-6 * peaks.positive->omega);
+    EXPECT_NEAR(peaks.positive->mu, 1.0 / peaks.positive->delta_q, 1e-15);
 }
 
 TEST(BeamAero, CompressibleStripsNeedOneElasticAxis) {

@@ -196,6 +196,14 @@ def test_beam_mu_and_rebuilt_limits_agree(beam_case):
             continue
         assert abs(a.q - b.q) < 0.05
         assert a.frequency_hz == pytest.approx(b.frequency_hz, rel=1e-4)
+    # The real-μ sweep on the loop's n δq channels (δq I_n): no scan in q, the same
+    # limits where they are within its reach.
+    rmu = an.real_mu_limits(case.model, design.reduced, U, q0)
+    assert rmu["upper"] is not None
+    assert rmu["upper"]["q"] == pytest.approx(mu.upper.q, abs=0.05)
+    assert rmu["upper"]["frequency_hz"] == pytest.approx(mu.upper.frequency_hz, rel=1e-4)
+    if mu.lower is not None and rmu["lower"] is not None:
+        assert rmu["lower"]["q"] == pytest.approx(mu.lower.q, abs=0.05)
     # Each limit a genuine boundary: stable inside, unstable just outside.
     for q, inside in ((mu.upper.q, -1.0),):
         for dq, stable in ((inside, True), (-inside, False)):

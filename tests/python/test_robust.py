@@ -24,8 +24,8 @@ def m1():
 
 
 def _close(up, deltas, dq):
-    """A of P̃ with w = Δ z closed (upper LFT), Δ = diag(dq I2, deltas...)."""
-    Delta = np.diag([dq, dq] + [deltas[p] for p in up.parameters])
+    """A of P̃ with w = Δ z closed (upper LFT), Δ = diag(dq I_n, deltas...)."""
+    Delta = np.diag([dq] * up.channels + [deltas[p] for p in up.parameters])
     A, B, C, D = (np.asarray(x) for x in (up.P.A, up.P.B, up.P.C, up.P.D))
     return A + B @ Delta @ np.linalg.solve(np.eye(len(Delta)) - D @ Delta, C)
 

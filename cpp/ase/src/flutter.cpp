@@ -229,53 +229,81 @@ SearchResult speed_search(const AeroelasticModel& model, double rho, double U0, 
 
 RealMuPeaks real_mu_peaks(const DqLft& lft, const std::vector<double>& omegas) {
     require(omegas.size() >= 2, "number of frequencies", static_cast<double>(omegas.size()), ">= 2");
-    if (lft.channels != 2)
-        throw InvalidInput("real-μ frequency sweep: implemented for the typical section's two "
-                           "δq channels, not " + std::to_string(lft.channels) +
-                           " (use the μ-method search, mu_search)");
-    std::optional<ModalDqResponse> modal = ModalDqResponse::build(lft.P);
+    using cd = std::complex<double>;
+    const int n = lft.channels;
+    require(n >= 1, "number of δq channels", n, ">= 1");
+    // The typical section's two channels: M(jω) in modal form where it is well
+    // conditioned and its eigenvalues in closed form; a modal model's n channels (one per
+    // mode): the Hessenberg form and a complex eigensolver.
+    std::optional<ModalDqResponse> modal;
+    if (n == 2) modal = ModalDqResponse::build(lft.P);
     std::optional<detail::DqChannelResponse> hessenberg;
-    if (!modal) hessenberg.emplace(lft.P, lft.channels);
-    auto M_of = [&](double w) -> Eigen::Matrix2cd {
-        if (modal) return (*modal)(w);
-        return (*hessenberg)(w);
+    if (!modal) hessenberg.emplace(lft.P, n);
+    Eigen::ComplexEigenSolver<Eigen::MatrixXcd> ces(n);
+    auto eigenvalues = [&](double w) -> Eigen::VectorXcd {
+        if (n == 2) {
+            const Eigen::Matrix2cd M = modal ? (*modal)(w) : Eigen::Matrix2cd((*hessenberg)(w));
+            const cd tr = M.trace(), det = M.determinant();
+            const cd disc = std::sqrt(tr * tr / 4.0 - det);
+            return Eigen::Vector2cd(tr / 2.0 + disc, tr / 2.0 - disc);
+        }
+        ces.compute((*hessenberg)(w), false);
+        if (ces.info() != Eigen::Success)
+            throw NumericalError("real-μ frequency sweep: eigenvalues of M(jω) did not "
+                                 "converge at ω = " + std::to_string(w) + " rad/s");
+        return ces.eigenvalues();
     };
-    auto eig2 = [](const Eigen::Matrix2cd& M) {
-        const std::complex<double> tr = M.trace(), det = M.determinant();
-        const std::complex<double> disc = std::sqrt(tr * tr / 4.0 - det);
-        return std::array<std::complex<double>, 2>{tr / 2.0 + disc, tr / 2.0 - disc};
+    // The eigenvalue of M(ω) continued from `ref` (the nearest).
+    auto tracked = [&](double w, cd ref) {
+        const Eigen::VectorXcd e = eigenvalues(w);
+        Eigen::Index best = 0;
+        for (Eigen::Index i = 1; i < e.size(); ++i)
+            if (std::abs(e[i] - ref) < std::abs(e[best] - ref)) best = i;
+        return e[best];
     };
-    // Eigenvalue i of M(ω) continued from `ref` (nearest of the two).
-    auto tracked = [&](double w, std::complex<double> ref) {
-        const auto e = eig2(M_of(w));
-        return std::abs(e[0] - ref) <= std::abs(e[1] - ref) ? e[0] : e[1];
+    // Current eigenvalues in the order of the previous ones: for two, the pairing of the
+    // smaller total distance; for more, each previous one in turn takes its nearest
+    // remaining one.
+    auto paired = [&](const Eigen::VectorXcd& prev, Eigen::VectorXcd cur) {
+        if (n == 2) {
+            if (std::abs(cur[0] - prev[0]) + std::abs(cur[1] - prev[1]) >
+                std::abs(cur[1] - prev[0]) + std::abs(cur[0] - prev[1]))
+                std::swap(cur[0], cur[1]);
+            return cur;
+        }
+        Eigen::VectorXcd out(n);
+        std::vector<bool> used(n, false);
+        for (int i = 0; i < n; ++i) {
+            int best = -1;
+            for (int j = 0; j < n; ++j)
+                if (!used[j] && (best < 0 || std::abs(cur[j] - prev[i]) < std::abs(cur[best] - prev[i])))
+                    best = j;
+            used[best] = true;
+            out[i] = cur[best];
+        }
+        return out;
     };
     RealMuPeaks best;
-    auto consider = [&](std::complex<double> lambda, double w) {
+    auto consider = [&](cd lambda, double w) {
         const double re = lambda.real();
         if (re == 0.0) return;
         const double dq = 1.0 / re;
         std::optional<RealMuPeak>& b = re > 0 ? best.positive : best.negative;
         if (!b || std::abs(dq) < std::abs(b->delta_q)) b = RealMuPeak{std::abs(re), dq, w};
     };
-    auto prev = eig2(M_of(omegas[0]));
-    for (const auto& l : prev)
+    Eigen::VectorXcd prev = eigenvalues(omegas[0]);
+    for (const cd& l : prev)
         if (omegas[0] == 0.0 && std::abs(l.imag()) <= 1e-12 * std::abs(l)) consider(l, 0.0);
     for (std::size_t k = 1; k < omegas.size(); ++k) {
-        const auto cur_raw = eig2(M_of(omegas[k]));
-        // Pair current eigenvalues with the previous ones.
-        std::array<std::complex<double>, 2> cur = cur_raw;
-        if (std::abs(cur_raw[0] - prev[0]) + std::abs(cur_raw[1] - prev[1]) >
-            std::abs(cur_raw[1] - prev[0]) + std::abs(cur_raw[0] - prev[1]))
-            std::swap(cur[0], cur[1]);
-        for (int i = 0; i < 2; ++i) {
+        const Eigen::VectorXcd cur = paired(prev, eigenvalues(omegas[k]));
+        for (int i = 0; i < n; ++i) {
             if ((prev[i].imag() > 0) == (cur[i].imag() > 0)) continue;
             // Im λ changes sign: refine ω where λ is real.
             double a = omegas[k - 1], b = omegas[k];
-            std::complex<double> la = prev[i];
+            cd la = prev[i];
             for (int it = 0; it < 100 && b - a > 1e-12 * (1 + b); ++it) {
                 const double m = 0.5 * (a + b);
-                const std::complex<double> lm = tracked(m, la);
+                const cd lm = tracked(m, la);
                 if ((lm.imag() > 0) == (la.imag() > 0)) { a = m; la = lm; } else { b = m; }
             }
             consider(tracked(0.5 * (a + b), la), 0.5 * (a + b));

@@ -77,18 +77,23 @@ def register(sub):
                           "(mixed μ)",
                      epilog=examples("asecli robust-flutter data/models/model1.toml "
                                      "--stiffness-unc 0.1 --damping-unc 0.2 --json",
+                                     "asecli robust-flutter data/models/fin_beam.toml "
+                                     "--stiffness-unc 0.05 --grid-points 30",
                                      "asecli robust-flutter data/models/model1.toml --controller "
                                      "out/case01/K.reduced.json --stiffness-unc 0.1"))
     rf.add_argument("model", help="model file (TOML)")
     flight_options(rf)
     rf.add_argument("--controller", metavar="K.json", help="analyse the ASE loop with it")
     rf.add_argument("--stiffness-unc", type=float, default=0.0, metavar="F",
-                    help="k_h and k_alpha each within ±F (multiplicative, W_k = F I)")
+                    help="k_h and k_alpha each within ±F (multiplicative, W_k = F I); a beam "
+                         "or mode file: each mode's generalised stiffness k_eta<i> and a "
+                         "pivoted fin's k_shaft")
     rf.add_argument("--damping-unc", type=float, default=0.0, metavar="F",
-                    help="c_h and c_alpha each within ±F of nominal (additive, W_c = F C0)")
+                    help="c_h and c_alpha each within ±F of nominal (additive, W_c = F C0); a "
+                         "beam or mode file: each damped mode's c_eta<i>")
     rf.add_argument("--grid-points", type=int, default=MU_GRID_POINTS, metavar="N",
                     help="frequencies of each μ sweep, 0.2-5 x the nominal flutter frequency "
-                         f"(default {MU_GRID_POINTS})")
+                         f"(default {MU_GRID_POINTS}), and that frequency itself")
     output_options(rf)
 
     qs = add_command(sub, "qstudy", cmd_qstudy,
@@ -276,6 +281,7 @@ def cmd_robust_flutter(a):
         f"robust flutter q in [{r['robust_q_lower_bound']:.2f}, "
         + (f"{r['robust_q_upper_bound']:.2f}] Pa" if r["robust_q_upper_bound"] is not None
            else "?] Pa (no destabilising perturbation found)"),
+        "uncertain parameters: " + (", ".join(r["parameters"]) or "none"),
         "destabilising: " + (", ".join(f"{k} {v:+.4f}" for k, v in d.items() if k != "q")
                              if d else "none")])
     emit(r, a.json, text)

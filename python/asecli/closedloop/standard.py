@@ -130,10 +130,7 @@ def compute(case: Case, controller: Controller, *, q_values: Sequence[float] = (
         say(f"instability limits with the controller on q in [{rng[0]:g}, {rng[1]:g}] Pa")
         mu = an.instability_limits(model, controller, U, q0, rng)
         p = an.rebuilt_limits(model, controller, U, q0, rng)
-        # The real-μ sweep is written for the typical section's two δq channels (a beam has
-        # one per mode); the μ-method and p-method limits above are its routes there.
-        rmu = (an.real_mu_limits(model, controller, U, q0) if model.engine.typical_section
-               else {"upper": None, "lower": None})
+        rmu = an.real_mu_limits(model, controller, U, q0)
         qs = _q_points(mu, q_values)
         say(f"command → pitch responses at {len(qs)} dynamic pressures")
         responses = [an.command_response(model, controller, U, q) for q in qs]

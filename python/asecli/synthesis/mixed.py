@@ -35,7 +35,11 @@ plants (the bundled cases: exactly known weight states, states a channel never s
 first restricted to their structural part and regularised by calibrated extra inputs
 and outputs whose effect on the norms is bounded (docs/mixed.md, "Singular plants").
 The strict inequalities are imposed with a margin ``eps`` (≼ −εI, 𝒳 ≽ εI).
-The optimum is found by bisection on the objective with feasibility problems from a
+With both objectives the plant's invertible control and measurement weights (W_act,
+W_s2) are first moved into the controller exactly (:mod:`asecli.synthesis.absorb`),
+which removes their fast poles from the LMIs, and the objective is minimised in one
+problem (docs/mixed.md, "Absorbed weights"). Otherwise, and as the fallback, the
+optimum is found by bisection on the objective with feasibility problems from a
 proven lower bound (the H∞ channel's frequency floor, the H2 channel's LQG optimum):
 asked to minimise the objective itself, Clarabel stops with status optimal far above
 the optimum on the case plants, while a feasibility problem at a bound a little above
@@ -66,6 +70,7 @@ import numpy as np
 from ..errors import InvalidInput, NumericalError
 from ..lti.abscissa import spectral_abscissa
 from ..lti.norms import h2_norm, linf_norm, sigma_max_sweep
+from .absorb import shifted_plant
 
 __all__ = ["MixedResult", "mixed_synthesis", "channel_indices", "structural_part",
            "regularised_plant", "EPS_MARGIN", "SOLVER_TOL", "REG_EPS"]
@@ -85,6 +90,11 @@ REG_EPS = 1e-3
 # Scales α of the dilated LMIs' slack tried in turn (scaled time, where the plant's
 # poles are of order one around ω₀), the best certified design kept.
 DILATIONS = (1.0, 3.0, 10.0, 30.0)
+# Factors of the H2 channel's input scale β (the LQG optimum) tried in turn by a mixed
+# design's minimised problem: SGC97's common Lyapunov matrix makes the two channels'
+# LMIs compatible only for β large enough, and the bound grows with β (docs/mixed.md,
+# "Absorbed weights": case 4 solves at 3, not at 1; its bound at 10 is 3.3 × that at 3).
+H2_SCALES = (1.0, 3.0, 10.0)
 # Eigenvalues of the LQG Riccati solutions below this fraction of the largest mark a
 # singular direction (case 1: 1e-33 … 3.5e-16, against 2e-8 for the smallest regular one).
 REG_NULL = 1e-10
@@ -207,13 +217,17 @@ def _scale(b) -> _Scaled:
 
 def _control_riccati(A, B2, C1, D12):
     """Stabilising solution X2 of the LQG control Riccati equation (scipy), or None when
-    it does not apply (D12 not of full column rank, no stabilising solution)."""
+    it does not apply (D12 not of full column rank, no stabilising solution, or a
+    non-finite one: on case 11's plant with its weights absorbed, a calibration step of
+    the regularisation meets an equation whose balancing inside scipy produces NaN)."""
     from scipy.linalg import solve_continuous_are
 
     try:
-        return solve_continuous_are(A, B2, C1.T @ C1, D12.T @ D12, s=C1.T @ D12)
+        with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+            X = solve_continuous_are(A, B2, C1.T @ C1, D12.T @ D12, s=C1.T @ D12)
     except (np.linalg.LinAlgError, ValueError):
         return None
+    return X if np.all(np.isfinite(X)) else None
 
 
 def _filter_riccati(A, C2, B1, D21):
@@ -775,32 +789,41 @@ def _bisect(s: _Scaled, hinf, h2, trade, h2_scale, lower, deadline, alpha=None,
     without a cap: Clarabel does solve that one (case 1: +0.03 % of SB10HD's optimum,
     where the feasibility problem at the optimum (1 + OBJ_RTOL) fails). A probe whose
     status is not optimal counts as infeasible (the bracket's lower end is then the
-    solver's, not proven). With ``alpha`` the problem is the dilated one
+    solver's, not proven). With both objectives the problem with the objective
+    minimised comes first, at each H2 scale factor of ``H2_SCALES`` in turn, the
+    bisection only if none solves. With ``alpha`` the problem is the dilated one
     (:func:`_problem_dilated`), solved once by Clarabel with the objective minimised
     (docs/mixed.md, "Dilated LMIs"). Returns the best point (its variables, γ, ν̃²,
     objective), the bracket, the probes (appended to ``probes`` if given, also when
     NumericalError is raised) and the stop reason."""
     probes = [] if probes is None else probes
 
-    def probe(cap, minimise=False):
+    def probe(cap, minimise=False, factor=1.0):
+        """One problem, the H2 inputs divided by ``factor`` × h2_scale (ν̃² and the
+        objective of the point returned in the units of h2_scale alone)."""
         remaining = deadline - time.perf_counter()
         if remaining <= 0:
             return None
+        r = factor ** 2
+        tr = {"h2_weight": trade["h2_weight"] * r} if "h2_weight" in trade else trade
         if alpha is None:
-            prob, v, parts = _problem(s, hinf, h2, trade, objective_cap=cap,
-                                      h2_scale=h2_scale, minimise=minimise)
+            prob, v, parts = _problem(s, hinf, h2, tr, objective_cap=cap,
+                                      h2_scale=h2_scale * factor, minimise=minimise)
         else:
-            prob, v, parts = _problem_dilated(s, hinf, h2, trade, alpha, objective_cap=cap,
+            prob, v, parts = _problem_dilated(s, hinf, h2, tr, alpha, objective_cap=cap,
                                               h2_scale=h2_scale, minimise=minimise)
         status, iters, secs = _run(prob, remaining)
         point, exact = None, None
         if status == "optimal":
-            gamma, nu2, objective, exact = _point_bounds(parts, trade)
+            gamma, nu2, objective, exact = _point_bounds(parts, tr)
+            if factor != 1.0 and nu2 is not None:
+                nu2 *= r
+                objective = nu2 if "hinf_bound" in trade else gamma + trade["h2_weight"] * nu2
             point = dict(v={k: np.atleast_2d(x.value) for k, x in v.items()},
                          gamma=gamma, nu2=nu2, objective=objective)
         probes.append(dict(cap="minimised" if minimise else None if cap is None
                            else float(cap), status=status, iterations=iters, time_s=secs,
-                           exact_bounds=exact, dilation=alpha))
+                           exact_bounds=exact, dilation=alpha, h2_scale_factor=factor))
         return point
 
     lo, best = max(lower, 0.0), None
@@ -809,6 +832,16 @@ def _bisect(s: _Scaled, hinf, h2, trade, h2_scale, lower, deadline, alpha=None,
         if best is None:
             _no_point(probes)
         return best, (lo, best["objective"]), probes, "minimised"
+    if hinf is not None and h2 is not None:
+        # Both objectives: the objective minimised in one problem, the H2 inputs scaled
+        # by each factor of H2_SCALES in turn until Clarabel solves one (docs/mixed.md,
+        # "Absorbed weights": on the case plants with their weights absorbed it solves
+        # these where the bisection's capped problems end in numerical errors). The
+        # bisection at the first scale is the fallback.
+        for factor in H2_SCALES:
+            best = probe(None, minimise=True, factor=factor)
+            if best is not None:
+                return best, (lo, best["objective"]), probes, "minimised"
     if lo > 0:
         best = probe(lo * (1 + OBJ_RTOL))
         if best is None:
@@ -881,7 +914,7 @@ def _reconstruct(s: _Scaled, v):
 
 def mixed_synthesis(P, nmeas, ncon, *, hinf_channel=None, h2_channel=None,
                     hinf_bound=None, h2_weight=None, timeout=120.0,
-                    regularisation=REG_EPS, dilation=None) -> MixedResult:
+                    regularisation=REG_EPS, dilation=None, absorb=None) -> MixedResult:
     """Multi-objective output-feedback controller by SGC97's LMIs (module docstring).
 
     ``hinf_channel`` and ``h2_channel`` are ``(inputs, outputs)`` name lists of the
@@ -897,6 +930,12 @@ def mixed_synthesis(P, nmeas, ncon, *, hinf_channel=None, h2_channel=None,
     scaled time); ``"auto"`` for the dilated LMIs at each α of ``DILATIONS`` in turn
     (SGC97 with one objective alone), the certified design with the least objective
     kept (docs/mixed.md, "Dilated LMIs").
+    ``absorb``: move the plant's invertible first-order control and measurement weights
+    into the controller first (:mod:`asecli.synthesis.absorb`, exact; W_act and W_s2 on
+    the case plants); None (the default) does so with both objectives, where it was
+    measured to make the case plants' LMIs solvable (docs/mixed.md, "Absorbed
+    weights"), and not with one (those solve on the plant as it is, and absorbing adds
+    two controller states).
     The LMIs are solved on the channels' :func:`structural_part` of the plant (exact),
     made regular by :func:`regularised_plant` with ``eps = regularisation`` (0: as it
     is); the bounds then hold for the regularised channels, and so for the plant's own,
@@ -948,9 +987,14 @@ def mixed_synthesis(P, nmeas, ncon, *, hinf_channel=None, h2_channel=None,
     if not (np.isfinite(regularisation) and regularisation >= 0):
         raise InvalidInput(f"mixed synthesis: regularisation = {regularisation}: must be "
                            "finite and >= 0")
-    # the LMIs' plant and channels: the part of the plant the channels see, regularised
-    # (or not); the controller is checked on the full plant P
-    P_l = structural_part(P, nmeas, ncon, hinf_channel=hinf_channel, h2_channel=h2_channel)
+    # the LMIs' plant and channels: the plant with its weights absorbed (or not), the
+    # part of it the channels see, regularised (or not); the controller is checked on
+    # the full plant P
+    shifted = shifted_plant(P, nmeas, ncon) if (both if absorb is None else absorb) else None
+    if shifted is not None and not shifted.weights:
+        shifted = None
+    P_l = structural_part(shifted.P if shifted else P, nmeas, ncon, hinf_channel=hinf_channel,
+                          h2_channel=h2_channel)
     hinf_ch, h2_ch = hinf_channel, h2_channel
     if regularisation:
         P_l, hinf_ch, h2_ch = regularised_plant(P_l, nmeas, ncon, hinf_channel=hinf_ch,
@@ -1000,7 +1044,8 @@ def mixed_synthesis(P, nmeas, ncon, *, hinf_channel=None, h2_channel=None,
         try:
             best, bracket, _, stop = _bisect(s, hinf_l, h2_l, scaled_trade, beta, lower,
                                              deadline, alpha=alpha, probes=probes)
-            cand = _certified(P, s, b, best, beta, nmeas, ncon, hinf, h2, d11_h2)
+            cand = _certified(P, s, b, best, beta, nmeas, ncon, hinf, h2, d11_h2,
+                              lift=shifted.controller if shifted else None)
         except NumericalError as e:
             error = e
             tried.append(dict(dilation=alpha, error=str(e)))
@@ -1031,15 +1076,18 @@ def mixed_synthesis(P, nmeas, ncon, *, hinf_channel=None, h2_channel=None,
              probes=probes, eps_margin=EPS_MARGIN, tol=SOLVER_TOL, rtol=OBJ_RTOL,
              omega0=s.omega0,
              h2_scale=beta, lmi_states=int(b_l.A.shape[0]),
+             absorbed=[w.to_dict() for w in shifted.weights] if shifted else [],
              lmi_inputs=len(b_l.w), lmi_outputs=len(b_l.z)),
         d11_norm, time.perf_counter() - t0, float(regularisation))
 
 
-def _certified(P, s: _Scaled, b, best, beta, nmeas, ncon, hinf, h2, d11_h2) -> dict:
+def _certified(P, s: _Scaled, b, best, beta, nmeas, ncon, hinf, h2, d11_h2,
+               lift=None) -> dict:
     """The controller of a solved point, in real units, with its closed loop on the plant
     ``P`` and the certificate check: the loop stable, its H∞ (AB13DD and the σ̄ sweep)
-    and H2 (Gramian) norms recomputed and within the LMI bounds. Raises NumericalError
-    where the check fails."""
+    and H2 (Gramian) norms recomputed and within the LMI bounds. ``lift`` maps the
+    controller of the LMIs' plant to that of ``P`` (:meth:`ShiftedPlant.controller`,
+    absorbed weights). Raises NumericalError where the check fails."""
     import control as ct
 
     from .riccati import closed_loop
@@ -1056,6 +1104,8 @@ def _certified(P, s: _Scaled, b, best, beta, nmeas, ncon, hinf, h2, d11_h2) -> d
                              f"entries (cond(M) = {cond:.3g})")
     K = ct.ss(Ak, Bk, Ck, Dk, inputs=b.y, outputs=b.u,
               states=[f"xK[{i}]" for i in range(Ak.shape[0])], name="K")
+    if lift is not None:
+        K = lift(K)
     cl = closed_loop(P, K, nmeas, ncon)
     abscissa = spectral_abscissa(cl.A)
     # Certificate tolerance: the LMIs hold to Clarabel's relative tolerance, so the exact

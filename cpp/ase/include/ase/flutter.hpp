@@ -84,7 +84,8 @@ SearchResult q_search_rebuild(const AeroelasticModel& model, double speed, doubl
 SearchResult speed_search(const AeroelasticModel& model, double density, double speed0,
                           double speed_lo, double speed_hi, const SearchOptions& options = {});
 
-// Genuine frequency sweep of real μ for the δq I2 block: at each ω the real
+// Genuine frequency sweep of real μ for the repeated real δq block (δq I2, or δq In on
+// a modal model's n channels, one per mode): at each ω the real
 // eigenvalues λ of M(jω) = C1 (jωI - A)^-1 B1 + D11 give destabilising δq = 1/λ.
 // Returns the smallest positive (sign = +1) or negative (sign = -1) such δq,
 // found where an eigenvalue of M crosses the real axis.
