@@ -11,6 +11,7 @@
 #include "ase/errors.hpp"
 #include "ase/flutter.hpp"
 #include "ase/lco.hpp"
+#include "ase/pk.hpp"
 #include "dq_response.hpp"
 
 namespace {
@@ -106,6 +107,24 @@ TEST(BeamAero, RealMuSweepOnSixChannelsIsTheMuSearchsBoundary) {
     EXPECT_NEAR(peaks.positive->omega, 2 * M_PI * mu.upper->frequency_hz,
                 1e-6 * peaks.positive->omega);
     EXPECT_NEAR(peaks.positive->mu, 1.0 / peaks.positive->delta_q, 1e-15);
+}
+
+// The k method at fixed speed on six degrees of freedom: where a root q(ω) of the
+// flutter determinant is real, p = iω solves the p-k equations at that q, so its first
+// boundary above the start is the p-k search's (at fixed U, q varied), at its frequency.
+TEST(BeamAero, KMethodAtFixedSpeedOnSixModesIsThePkBoundary) {
+    const ase::AeroelasticModel m(wing());
+    ase::SearchOptions o;
+    o.tolerance = 1e-3;
+    const double U = 137.0;
+    const ase::SearchResult k = ase::k_flutter(m, false, U, 100.0, 100.0, 3e4, o);
+    const ase::SearchResult pk = ase::pk_flutter(m, false, U, 100.0, 100.0, 3e4, o);
+    ASSERT_TRUE(k.upper);
+    ASSERT_TRUE(pk.upper);
+    EXPECT_GT(k.upper->frequency_hz, 5.0);  // flutter, not the divergence
+    EXPECT_NEAR(k.upper->q, pk.upper->q, 0.01);
+    EXPECT_NEAR(k.upper->frequency_hz, pk.upper->frequency_hz, 1e-5 * pk.upper->frequency_hz);
+    EXPECT_FALSE(k.unstable_at_start);
 }
 
 TEST(BeamAero, CompressibleStripsNeedOneElasticAxis) {

@@ -266,11 +266,23 @@ std::array<cd, 2> eigenvalues_2x2(const Eigen::MatrixXcd& X) {
 }
 
 // Flutter-determinant roots q(ω) at fixed U: eigenvalues ν of D(ω)^-1 Q(jω), q = 1/ν
-// (two degrees of freedom: the k-method at fixed U is implemented for the typical section).
+// (two degrees of freedom, in closed form).
 std::array<cd, 2> determinant_roots(const AeroelasticModel& m, double U, double w) {
     const Eigen::MatrixXcd D = -w * w * m.mass().cast<cd>() + cd(0, w) * m.damping().cast<cd>() +
                                m.stiffness().cast<cd>();
     return eigenvalues_2x2(detail::inverse_of(D) * m.exact_force(U, w));
+}
+
+// The same for n degrees of freedom: the n eigenvalues of D(ω)⁻¹ Q(jω).
+Eigen::VectorXcd determinant_roots_n(const AeroelasticModel& m, double U, double w) {
+    const Eigen::MatrixXcd D = -w * w * m.mass().cast<cd>() + cd(0, w) * m.damping().cast<cd>() +
+                               m.stiffness().cast<cd>();
+    const Eigen::ComplexEigenSolver<Eigen::MatrixXcd> es(detail::inverse_of(D) *
+                                                         m.exact_force(U, w), false);
+    if (es.info() != Eigen::Success)
+        throw NumericalError("k method: eigenvalues of the flutter matrix did not converge at "
+                             "ω = " + std::to_string(w) + " rad/s");
+    return es.eigenvalues();
 }
 
 // V-g branch at fixed k and density: Z = (1 + i g)/ω² from
@@ -515,31 +527,71 @@ SearchResult k_flutter(const AeroelasticModel& m, bool vary_speed, double fixed,
         return 0.5 * (a + b);
     };
     if (!vary_speed) {
-        if (m.n_dof() != 2)
-            throw InvalidInput("k method at fixed speed (vary q): implemented for the typical "
-                               "section's two degrees of freedom, not " +
-                               std::to_string(m.n_dof()) +
-                               " (use --method pk, or k with --vary speed)");
         // ω grid over the structural band; roots q(ω) real where Im ν = 0.
         const double U = fixed;
-        auto nu = [&](double w, int i) { return determinant_roots(m, U, w)[i]; };
         std::vector<double> w(points);
         for (int j = 0; j < points; ++j) w[j] = 1e-3 * w_min + (3.0 * w_max) * j / (points - 1);
-        for (int i = 0; i < 2; ++i) {
+        auto record = [&](double wc, cd v) {
+            if (std::abs(v.imag()) > 1e-6 * std::abs(v) || v.real() == 0.0) return;
+            Crossing c;
+            c.value = c.q = 1.0 / v.real();
+            c.speed = U;
+            c.eigenvalue = cd(0.0, wc);
+            c.frequency_hz = wc / (2.0 * M_PI);
+            c.mode = nearest_mode(modes, wc);
+            found.push_back(c);
+        };
+        if (m.n_dof() == 2) {
+            auto nu = [&](double x, int i) { return determinant_roots(m, U, x)[i]; };
+            for (int i = 0; i < 2; ++i) {
+                for (int j = 1; j < points; ++j) {
+                    // Roots keep their order between close grid points except at
+                    // coincidences; the sign test below is per ordered root.
+                    if ((nu(w[j - 1], i).imag() > 0) == (nu(w[j], i).imag() > 0)) continue;
+                    const double wc =
+                        bisect(w[j - 1], w[j], [&](double x) { return nu(x, i).imag() > 0; });
+                    record(wc, nu(wc, i));
+                }
+            }
+        } else {
+            // n degrees of freedom (a modal model): the n roots ν of D(ω)⁻¹ Q(jω), each
+            // followed from one grid point to the next by the nearest, and between two
+            // points by the root nearest the last one.
+            auto roots = [&](double x) { return determinant_roots_n(m, U, x); };
+            auto nearest = [](const Eigen::VectorXcd& e, cd ref) {
+                Eigen::Index best = 0;
+                for (Eigen::Index i = 1; i < e.size(); ++i)
+                    if (std::abs(e[i] - ref) < std::abs(e[best] - ref)) best = i;
+                return e[best];
+            };
+            Eigen::VectorXcd prev = roots(w[0]);
             for (int j = 1; j < points; ++j) {
-                // Roots keep their order between close grid points except at
-                // coincidences; the sign test below is per ordered root.
-                if ((nu(w[j - 1], i).imag() > 0) == (nu(w[j], i).imag() > 0)) continue;
-                const double wc = bisect(w[j - 1], w[j], [&](double x) { return nu(x, i).imag() > 0; });
-                const cd v = nu(wc, i);
-                if (std::abs(v.imag()) > 1e-6 * std::abs(v) || v.real() == 0.0) continue;
-                Crossing c;
-                c.value = c.q = 1.0 / v.real();
-                c.speed = U;
-                c.eigenvalue = cd(0.0, wc);
-                c.frequency_hz = wc / (2.0 * M_PI);
-                c.mode = nearest_mode(modes, wc);
-                found.push_back(c);
+                const Eigen::VectorXcd raw = roots(w[j]);
+                Eigen::VectorXcd cur(raw.size());
+                std::vector<bool> used(raw.size(), false);
+                for (Eigen::Index i = 0; i < prev.size(); ++i) {
+                    Eigen::Index best = -1;
+                    for (Eigen::Index k = 0; k < raw.size(); ++k)
+                        if (!used[k] && (best < 0 || std::abs(raw[k] - prev[i]) <
+                                                         std::abs(raw[best] - prev[i])))
+                            best = k;
+                    used[best] = true;
+                    cur[i] = raw[best];
+                }
+                for (Eigen::Index i = 0; i < prev.size(); ++i) {
+                    if ((prev[i].imag() > 0) == (cur[i].imag() > 0)) continue;
+                    double a = w[j - 1], b = w[j];
+                    cd va = prev[i];
+                    const bool sa = va.imag() > 0;
+                    for (int it = 0; it < 200 && std::abs(b - a) > 1e-13 * std::abs(b); ++it) {
+                        const double mid = 0.5 * (a + b);
+                        const cd vm = nearest(roots(mid), va);
+                        if ((vm.imag() > 0) == sa) { a = mid; va = vm; } else { b = mid; }
+                    }
+                    const double wc = 0.5 * (a + b);
+                    record(wc, nearest(roots(wc), va));
+                }
+                prev = cur;
             }
         }
         SearchResult r = pick_crossings(found, start, lo, hi);
