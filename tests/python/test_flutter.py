@@ -6,6 +6,7 @@ import pytest
 
 import asecli
 from asecli import _core
+from asecli.errors import AsecliWarning
 
 
 def test_mu_method_equals_independent_numpy_model(model1, baseline):
@@ -99,3 +100,36 @@ def test_envelope_sea_level_equals_speed_search(model1):
 
 def test_model1_has_no_divergence(model1):
     assert asecli.divergence(model1) is None  # EA at 20 % chord, ahead of the AC
+
+
+def test_pk_margin_jump_is_not_reported_as_a_boundary():
+    """Goland's wing at 100 m/s, q varied: the μ-method's first boundary is the divergence
+    (a real root, ω = 0) at the closed form's q_D = 39 kPa, unstable above it. p-k follows
+    the modes' oscillatory roots and reaches the divergent real root only near 115 kPa,
+    where its margin jumps from < 0 to > 0: that sign change is flagged
+    (`pk-margin-jump`: halving the step beyond it does not halve the margin), not
+    reported as a boundary."""
+    from conftest import MODELS
+
+    model = asecli.load_model(MODELS / "goland_wing.toml")
+    U = model.flight().speed
+    K, Q0 = model.engine.stiffness(), np.real(model.engine.exact_force(U, 1e-9))
+    mu = np.linalg.eigvals(np.linalg.solve(K, Q0))
+    q_div = min(1 / m.real for m in mu if abs(m.imag) < 1e-12 * abs(m) and m.real > 0)
+    with pytest.warns(AsecliWarning) as rec:
+        ref = asecli.flutter(model, vary="q", method="mu")
+        pk = asecli.flutter(model, vary="q", method="pk")
+    assert ref.upper is not None and ref.upper.frequency_hz == 0.0
+    assert ref.upper.q == pytest.approx(q_div, rel=1e-6)
+    codes = [w.message.code for w in rec]
+    assert "pk-margin-jump" in codes
+    assert pk.upper is None
+    # The jump is real: the p-k margin stays negative up to just below it and is
+    # positive beyond, though the state space is unstable all along from q_D.
+    flagged = next(w.message for w in rec if w.message.code == "pk-margin-jump")
+    q_jump = float(str(flagged).split("q = ")[1].split(" Pa")[0])
+    assert q_jump > 2 * q_div
+    margin = lambda q: max(r.p.real for r in _core.pk_roots(model.engine, U, 2 * q / U**2))  # noqa: E731
+    assert margin(0.98 * q_jump) < 0 < margin(1.02 * q_jump)
+    A = model.engine.state_space(U, 2 * 0.98 * q_jump / U**2).A
+    assert np.linalg.eigvals(A).real.max() > 0

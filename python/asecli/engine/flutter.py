@@ -214,7 +214,8 @@ def flutter(model: Model, *, vary: str = "q", method: str = "mu",
     lost = []  # the warnings of p-k boundaries that are a lost branch
 
     def keep(x):
-        w = x and method == "pk" and _pk_branch_lost(eng, vary, cond, x, start, tolerance)
+        w = x and method == "pk" and (_pk_branch_lost(eng, vary, cond, x, start, tolerance)
+                                      or _pk_margin_jump(eng, vary, cond, x, start, tolerance))
         if w:
             lost.append(w.to_dict())
         return None if w else x
@@ -248,6 +249,31 @@ def _pk_branch_lost(eng, vary, cond, x, start, tolerance):
                           "modes' iterations converge to one root; the sign change there is "
                           "the lost branch, not a stability boundary, and is not reported "
                           "(use --method k or p)")
+
+
+def _pk_margin_jump(eng, vary, cond, x, start, tolerance):
+    """The warning ``pk-margin-jump`` (issued) when the p-k margin (the largest Re p over
+    the roots reached) changes sign at ``x`` by a jump, not through zero: a root that the
+    iterations reach only beyond ``x`` (Goland's wing at 100 m/s: the divergent real root,
+    unstable from 39 kPa, first reached near 115 kPa). Through a genuine boundary the
+    margin is continuous, so at δ/2 beyond it is about half its value at δ; by a jump it
+    stays the same. Else None."""
+    value = x.q if vary == "q" else x.speed
+    step = math.copysign(max(tolerance, 1e-6 * abs(value)), value - start)
+
+    def margin(v):
+        speed, density = ((cond.speed, 2.0 * v / cond.speed**2) if vary == "q"
+                          else (v, cond.density))
+        return max(r.p.real for r in _core.pk_roots(eng, speed, density))
+
+    far, near = margin(value + step), margin(value + step / 2)
+    if not (far > 0 and near > 0.75 * far):
+        return None
+    unit = "Pa" if vary == "q" else "m/s"
+    return validity.issue("pk-margin-jump", f"p-k: at {vary} = {value:.6g} {unit} the largest "
+                          f"Re p jumps to {far:.3g} 1/s instead of crossing zero (a root the "
+                          "iterations reach only from there on); it is not reported as a "
+                          "boundary (use --method mu or p)")
 
 
 def _unstable(eng, cond) -> bool:
