@@ -106,9 +106,9 @@ def test_pk_margin_jump_is_not_reported_as_a_boundary():
     """Goland's wing at 100 m/s, q varied: the μ-method's first boundary is the divergence
     (a real root, ω = 0) at the closed form's q_D = 39 kPa, unstable above it. p-k follows
     the modes' oscillatory roots and reaches the divergent real root only near 115 kPa,
-    where its margin jumps from < 0 to > 0: that sign change is flagged
-    (`pk-margin-jump`: halving the step beyond it does not halve the margin), not
-    reported as a boundary."""
+    where its margin changes sign by a jump: that sign change is flagged
+    (`pk-margin-jump`: just beyond it the margin is not positive, or halving the step
+    does not halve it), not reported as a boundary."""
     from conftest import MODELS
 
     model = asecli.load_model(MODELS / "goland_wing.toml")

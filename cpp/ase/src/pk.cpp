@@ -158,6 +158,28 @@ struct PkStructure {
           Cm(m.n_dof(), m.n_dof()),
           eigen(2 * m.n_dof()),
           continuation(m.n_dof()) {}
+
+    // Km = M⁻¹(K − q Re Q(jω)) and Cm = M⁻¹(C − (q/ω) Im Q(jω)) at speed U.
+    void load(const AeroelasticModel& m, double U, double q, double w) {
+        const Eigen::MatrixXcd Q = m.exact_force(U, w);
+        Km.noalias() = Minv * (K0 - q * Q.real());
+        Cm.noalias() = Minv * (C0 - (q / w) * Q.imag());
+    }
+
+    // Every eigenvalue of [0 I; −Km −Cm], from A in the states (η, η̇/ω): a similar matrix
+    // (the same eigenvalues) with entries of one magnitude, whose Schur form takes fewer
+    // steps.
+    const Eigen::VectorXcd& eigenvalues(double w, double U) {
+        const Eigen::Index nd = Km.rows();
+        A.topRightCorner(nd, nd) = Eigen::MatrixXd::Identity(nd, nd) * w;
+        A.bottomLeftCorner(nd, nd) = -Km / w;
+        A.bottomRightCorner(nd, nd) = -Cm;
+        eigen.compute(A, false);
+        if (eigen.info() != Eigen::Success)
+            throw NumericalError("p-k: eigenvalue computation did not converge at U = " +
+                                 std::to_string(U) + " m/s");
+        return eigen.eigenvalues();
+    }
 };
 
 // One p-k root continued from the frequency guess omega. The first iteration takes, of all
@@ -166,9 +188,6 @@ struct PkStructure {
 // nearest-frequency choice where the continuation does not settle. The root's p is a
 // fixed point ω = Im p of whichever eigenvalue it follows.
 cd pk_iterate(const AeroelasticModel& m, PkStructure& s, double U, double q, double omega) {
-    const Eigen::Index nd = m.n_dof();
-    Eigen::MatrixXd &A = s.A, &Km = s.Km, &Cm = s.Cm;
-    Eigen::EigenSolver<Eigen::MatrixXd>& es = s.eigen;
     EigenvalueContinuation& continuation = s.continuation;
     continuation.restart();
     // The fixed point ω = g(ω) = Im p(ω) converges linearly; once two iterates are known,
@@ -186,31 +205,20 @@ cd pk_iterate(const AeroelasticModel& m, PkStructure& s, double U, double q, dou
     std::optional<Followed> followed, followed_prev;
     for (int it = 0; it < 500; ++it) {
         const double w = std::max(omega, 1e-6);
-        const Eigen::MatrixXcd Q = m.exact_force(U, w);
-        Km.noalias() = s.Minv * (s.K0 - q * Q.real());
-        Cm.noalias() = s.Minv * (s.C0 - (q / w) * Q.imag());
+        s.load(m, U, q, w);
         std::optional<cd> next_root;
         if (followed) {
             cd guess = followed->lambda;
             if (followed_prev && followed->omega != followed_prev->omega)
                 guess += (followed->lambda - followed_prev->lambda) *
                          ((w - followed->omega) / (followed->omega - followed_prev->omega));
-            next_root = continuation.solve(Km, Cm, guess);
+            next_root = continuation.solve(s.Km, s.Cm, guess);
         }
         if (!next_root) {
-            // A in the states (η, η̇/ω), similar to [0 I; −Km −Cm]: the same eigenvalues,
-            // with entries of one magnitude (the Schur form takes fewer steps).
-            A.topRightCorner(nd, nd) = Eigen::MatrixXd::Identity(nd, nd) * w;
-            A.bottomLeftCorner(nd, nd) = -Km / w;
-            A.bottomRightCorner(nd, nd) = -Cm;
-            es.compute(A, false);
-            if (es.info() != Eigen::Success)
-                throw NumericalError("p-k: eigenvalue computation did not converge at U = " +
-                                     std::to_string(U) + " m/s");
-            cd nearest = es.eigenvalues()[0];
-            for (Eigen::Index i = 1; i < 2 * nd; ++i)
-                if (std::abs(es.eigenvalues()[i].imag() - w) < std::abs(nearest.imag() - w))
-                    nearest = es.eigenvalues()[i];
+            const Eigen::VectorXcd& e = s.eigenvalues(w, U);
+            cd nearest = e[0];
+            for (Eigen::Index i = 1; i < e.size(); ++i)
+                if (std::abs(e[i].imag() - w) < std::abs(nearest.imag() - w)) nearest = e[i];
             next_root = nearest;
             continuation.restart();
             followed.reset();  // a jump: no extrapolation across it
@@ -241,20 +249,11 @@ cd pk_iterate(const AeroelasticModel& m, PkStructure& s, double U, double q, dou
 
 // All eigenvalues of A at the converged root p (ω = Im p): the starts of pk_roots'
 // further roots.
-Eigen::VectorXcd eigenvalues_at(const AeroelasticModel& m, const PkStructure& s, double U,
+Eigen::VectorXcd eigenvalues_at(const AeroelasticModel& m, PkStructure& s, double U,
                                 double q, cd p) {
-    const Eigen::Index nd = m.n_dof();
     const double w = std::max(p.imag(), 1e-6);
-    const Eigen::MatrixXcd Q = m.exact_force(U, w);
-    Eigen::MatrixXd A = Eigen::MatrixXd::Zero(2 * nd, 2 * nd);
-    A.topRightCorner(nd, nd).setIdentity();
-    A.bottomLeftCorner(nd, nd).noalias() = -s.Minv * (s.K0 - q * Q.real());
-    A.bottomRightCorner(nd, nd).noalias() = -s.Minv * (s.C0 - (q / w) * Q.imag());
-    const Eigen::EigenSolver<Eigen::MatrixXd> es(A, false);
-    if (es.info() != Eigen::Success)
-        throw NumericalError("p-k: eigenvalue computation did not converge at U = " +
-                             std::to_string(U) + " m/s");
-    return es.eigenvalues();
+    s.load(m, U, q, w);
+    return s.eigenvalues(w, U);
 }
 
 // Eigenvalues of a 2 x 2 complex matrix in closed form (the order the k-method's branches

@@ -214,8 +214,8 @@ def flutter(model: Model, *, vary: str = "q", method: str = "mu",
     lost = []  # the warnings of p-k boundaries that are a lost branch
 
     def keep(x):
-        w = x and method == "pk" and (_pk_branch_lost(eng, vary, cond, x, start, tolerance)
-                                      or _pk_margin_jump(eng, vary, cond, x, start, tolerance))
+        w = x and method == "pk" and _pk_false_boundary(eng, vary, cond, x, start, tolerance,
+                                                         res.unstable_at_start)
         if w:
             lost.append(w.to_dict())
         return None if w else x
@@ -229,51 +229,45 @@ def flutter(model: Model, *, vary: str = "q", method: str = "mu",
                                           res.unstable_at_start))
 
 
-def _pk_branch_lost(eng, vary, cond, x, start, tolerance):
-    """The warning ``pk-branch-lost`` (issued) when, just beyond the p-k boundary ``x``
-    (away from the start), two structural branches' iterations converge to one root and
-    the engine's further starts found no root in its place (``pk_roots`` lists one root
-    per mode, then the distinct roots reached from the other eigenvalues): the lost
-    branch, not a stability change, moved the margin; else None."""
-    value = x.q if vary == "q" else x.speed
-    beyond = value + math.copysign(max(tolerance, 1e-6 * abs(value)), value - start)
-    speed, density = ((cond.speed, 2.0 * beyond / cond.speed**2) if vary == "q"
-                      else (beyond, cond.density))
-    p = [r.p for r in _core.pk_roots(eng, speed, density)]
-    distinct = [a for i, a in enumerate(p)
-                if not any(abs(a - b) <= 1e-9 * max(abs(a), 1.0) for b in p[:i])]
-    if len(distinct) >= eng.n_dof:
-        return None
-    unit = "Pa" if vary == "q" else "m/s"
-    return validity.issue("pk-branch-lost", f"p-k: beyond {vary} = {value:.6g} {unit} two "
-                          "modes' iterations converge to one root; the sign change there is "
-                          "the lost branch, not a stability boundary, and is not reported "
-                          "(use --method k or p)")
+def _pk_false_boundary(eng, vary, cond, x, start, tolerance, unstable_at_start):
+    """The warning (issued) that the p-k sign change at ``x`` is not a stability boundary,
+    from the roots just beyond it (away from the start), else None:
 
-
-def _pk_margin_jump(eng, vary, cond, x, start, tolerance):
-    """The warning ``pk-margin-jump`` (issued) when the p-k margin (the largest Re p over
-    the roots reached) changes sign at ``x`` by a jump, not through zero: a root that the
-    iterations reach only beyond ``x`` (Goland's wing at 100 m/s: the divergent real root,
-    unstable from 39 kPa, first reached near 115 kPa). Through a genuine boundary the
-    margin is continuous, so at δ/2 beyond it is about half its value at δ; by a jump it
-    stays the same. Else None."""
+    * ``pk-branch-lost``: two structural branches' iterations converge to one root and the
+      engine's further starts found no root in its place (``pk_roots`` lists one root per
+      mode, then the distinct roots reached from the other eigenvalues): the lost branch
+      moved the margin;
+    * ``pk-margin-jump``: the margin (the largest Re p) does not cross zero at ``x`` —
+      beyond it, it does not have the sign of the far side (unstable, or stable from an
+      unstable start), or it does by a jump: a root the iterations reach only at some
+      points (Goland's wing at 100 m/s: the divergent real root, unstable from 39 kPa,
+      reached near 115 kPa). Through a genuine boundary the margin is continuous, so at
+      half the step beyond it is about half its value at the step; by a jump it stays."""
     value = x.q if vary == "q" else x.speed
     step = math.copysign(max(tolerance, 1e-6 * abs(value)), value - start)
+    unit = "Pa" if vary == "q" else "m/s"
 
-    def margin(v):
+    def roots(v):
         speed, density = ((cond.speed, 2.0 * v / cond.speed**2) if vary == "q"
                           else (v, cond.density))
-        return max(r.p.real for r in _core.pk_roots(eng, speed, density))
+        return [r.p for r in _core.pk_roots(eng, speed, density)]
 
-    far, near = margin(value + step), margin(value + step / 2)
-    if not (far > 0 and near > 0.75 * far):
+    p = roots(value + step)
+    distinct = [a for i, a in enumerate(p)
+                if not any(abs(a - b) <= 1e-9 * max(abs(a), 1.0) for b in p[:i])]
+    if len(distinct) < eng.n_dof:
+        return validity.issue("pk-branch-lost", f"p-k: beyond {vary} = {value:.6g} {unit} "
+                              "two modes' iterations converge to one root; the sign change "
+                              "there is the lost branch, not a stability boundary, and is not "
+                              "reported (use --method k or p)")
+    side = -1.0 if unstable_at_start else 1.0  # the margin's sign beyond a boundary
+    far = side * max(a.real for a in p)
+    if far > 0 and side * max(a.real for a in roots(value + step / 2)) <= 0.75 * far:
         return None
-    unit = "Pa" if vary == "q" else "m/s"
-    return validity.issue("pk-margin-jump", f"p-k: at {vary} = {value:.6g} {unit} the largest "
-                          f"Re p jumps to {far:.3g} 1/s instead of crossing zero (a root the "
-                          "iterations reach only from there on); it is not reported as a "
-                          "boundary (use --method mu or p)")
+    return validity.issue("pk-margin-jump", f"p-k: at {vary} = {value:.6g} {unit} the "
+                          "largest Re p does not cross zero (beyond it: "
+                          f"{side * far:.3g} 1/s; a root the iterations reach only at some "
+                          "points); it is not reported as a boundary (use --method mu or p)")
 
 
 def _unstable(eng, cond) -> bool:
