@@ -1,20 +1,26 @@
-"""Mixed H2/H∞ design against the case's own H∞ design (docs/mixed.md, "Mixed against
-the single robust design"): channel norms on the generalised plant and the closed-loop
-instability limits on the physical plant, for each controller file given.
+"""Mixed H2/H∞ design against the case's own design (H∞, H2 or D-K μ; docs/mixed.md,
+"Mixed against the single robust design"): channel norms on the generalised plant, the
+closed-loop instability limits on the physical plant and the z_q peaks, for each
+controller file given.
 
     python docs/mixed/compare.py --out docs/mixed/comparison.json \\
         1 out/case01/K.json out/case01-mixed/K.json \\
         4 out/case04/K.json out/case04-mixed/K.json
 
-Each triple is a case number, the H∞ design's controller (``asecli synth N``) and the
-mixed design's (``asecli synth docs/mixed/caseNN-mixed.toml``); the reduced controllers
-beside them (``K.reduced.json``) are measured too. The channels are those of the mixed
+Each triple is a case number, the case's own controller (``asecli synth N``) and the
+mixed design's (``asecli synth docs/mixed/caseNN-mixed.toml``; ``-`` for the own
+controller measures the mixed one alone, e.g. along a trade-off curve of
+``--hinf-bound``); the reduced controllers beside them (``K.reduced.json``) are measured
+too. The channels are those of the mixed
 case file: γ∞ of its H∞ channel (AB13DD), H2 of its H2 channel (Gramian, strictly proper
 part), and γ∞ of the whole weighted loop, which the H∞ design minimises. The limits are
 the μ-method's (exact eigenvalue search on the δq channel), checked by the p-method
 (plant rebuilt at each q) and the real-μ sweep, on the default q range of
-``asecli analyze``; the bandwidth is that of θ_cmd → α at the design q. Writes the JSON
-and a CSV beside it.
+``asecli analyze``; the bandwidth is that of θ_cmd → α at the design q, and the z_q
+peaks those of the plunge and pitch z_q after a 1° θ_cmd step there (per degree; modes
+below 1e-3 of the response set neither its time step nor its horizon, as for the
+schedules: the D-K loops have a controller pole at -6e5 1/s beside a mode decaying at
+0.2 1/s). Writes the JSON and a CSV beside it.
 """
 from __future__ import annotations
 
@@ -55,12 +61,14 @@ def _norms(plant, K, channels):
 
 def _limits(case, controller, q_range):
     from asecli.closedloop import analysis as an
+    from asecli.scheduling.verify import frozen_point
 
     model, U, q0 = case.model, case.design.speed, case.design.q
     mu = an.instability_limits(model, controller, U, q0, q_range)
     p = an.rebuilt_limits(model, controller, U, q0, q_range)
     rmu = an.real_mu_limits(model, controller, U, q0)
     bw = an.command_response(model, controller, U, q0)
+    zq = frozen_point(case, controller, U, q0)
 
     def q(x):
         return None if x is None else x.q
@@ -71,10 +79,12 @@ def _limits(case, controller, q_range):
             "real_mu_q_upper_Pa": rmu["upper"] and rmu["upper"]["q"],
             "real_mu_q_lower_Pa": rmu["lower"] and rmu["lower"]["q"],
             "unstable_at_design": mu.unstable_at_design,
-            "bandwidth_hz_at_q0": bw.bandwidth_hz}
+            "bandwidth_hz_at_q0": bw.bandwidth_hz,
+            "z_q_plunge_N_per_Pa_per_deg": zq["z_q_plunge_per_deg"],
+            "z_q_pitch_Nm_per_Pa_per_deg": zq["z_q_pitch_per_deg"]}
 
 
-def compare(number, hinf_file, mixed_file) -> list:
+def compare(number, own_file, mixed_file) -> list:
     from asecli.closedloop.standard import default_q_range, open_loop_flutter
     from asecli.io.cases import bundled_case, load_case
     from asecli.io.controller import load_controller
@@ -87,7 +97,10 @@ def compare(number, hinf_file, mixed_file) -> list:
     ol = open_loop_flutter(case)
     q_range = default_q_range(case, ol["upper"]["q"] if ol["upper"] else None)
     rows = []
-    for design, path in (("hinf", Path(hinf_file)), ("mixed", Path(mixed_file))):
+    designs = [("mixed", Path(mixed_file))]
+    if own_file != "-":
+        designs.insert(0, (case.synthesis, Path(own_file)))
+    for design, path in designs:
         for order, p in (("full", path), ("reduced", reduced_path(path))):
             t0 = time.perf_counter()
             K = load_controller(p)
@@ -107,10 +120,10 @@ def compare(number, hinf_file, mixed_file) -> list:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", type=Path, required=True, help="JSON file (CSV beside it)")
-    ap.add_argument("triples", nargs="+", help="CASE HINF_K.json MIXED_K.json ...")
+    ap.add_argument("triples", nargs="+", help="CASE OWN_K.json MIXED_K.json ...")
     a = ap.parse_args(argv)
     if len(a.triples) % 3:
-        ap.error("give CASE HINF_K.json MIXED_K.json triples")
+        ap.error("give CASE OWN_K.json MIXED_K.json triples")
     rows = []
     for i in range(0, len(a.triples), 3):
         rows += compare(int(a.triples[i]), a.triples[i + 1], a.triples[i + 2])

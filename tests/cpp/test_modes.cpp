@@ -80,4 +80,28 @@ TEST(Modes, CriticalModeMatchesFullDecomposition) {
     EXPECT_EQ(checked, 21);
 }
 
+// A lightly damped mode (−0.01 ± 15j 1/s) beside fast poles (−1e5 … −3e5 1/s), coupled
+// by an exact similarity T A T⁻¹ (T dense, well conditioned) and seen in coordinates
+// scaled by 1e-6 … 1e6, as a closed loop's controller states are: the eigenvalues are
+// known exactly, and the balanced solve recovers the slow real part to 1e-8 1/s (Eigen's
+// solver on B itself: off by 1.4e-6, measured).
+TEST(Modes, BalancedEigenvaluesOfABadlyScaledLoop) {
+    Eigen::MatrixXd A = Eigen::MatrixXd::Zero(5, 5);
+    A.topLeftCorner(2, 2) << -0.01, 15.0, -15.0, -0.01;
+    A(2, 2) = -1e5;
+    A(3, 3) = -2e5;
+    A(4, 4) = -3e5;
+    Eigen::MatrixXd T(5, 5);
+    for (int r = 0; r < 5; ++r)
+        for (int c = 0; c < 5; ++c) T(r, c) = r == c ? 2.0 : ((r + 2 * c) % 3 == 0 ? 0.5 : -0.3);
+    const Eigen::VectorXd s = (Eigen::VectorXd(5) << 1e6, 1.0, 1e-6, 1e3, 1e-3).finished();
+    const Eigen::MatrixXd B =
+        s.asDiagonal() * T * A * T.inverse() * s.cwiseInverse().asDiagonal();
+    ASSERT_GT(B.cwiseAbs().maxCoeff(), 1e15);
+    EXPECT_NEAR(max_real_part(B), -0.01, 1e-8);
+    const Eigen::VectorXcd ev = eigenvalues(B);
+    const Eigen::Index k = critical_index(ev);
+    EXPECT_NEAR(std::abs(ev[k].imag()), 15.0, 1e-8);
+}
+
 }  // namespace

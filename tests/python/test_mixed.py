@@ -9,6 +9,8 @@ are checked, and the H2 and H∞ designs on it against SB10HD and SB10AD (marked
 """
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -330,6 +332,17 @@ def test_cli_objective_replaces_the_case_type(cli, tmp_path):
     assert d["closed_loop_hinf_norm"] == pytest.approx(d["gamma"], rel=1e-5)
     assert d["gamma_inf"] >= d["closed_loop_hinf_norm"]
     assert d["gamma_inf"] == pytest.approx(d["gamma"], rel=1e-5)
+    # on case 5's mixed case file the override drops the mixed keys: the same plant,
+    # so the same SB10AD design
+    mixed_file = Path(__file__).parents[2] / "docs" / "mixed" / "case05-mixed.toml"
+    r = cli("synth", str(mixed_file), "--objective", "hinf", "--json", "--quiet",
+            "--out", str(tmp_path / "Km.json"))
+    assert r.returncode == 0, r.stderr
+    m = json.loads(r.stdout)
+    assert m["type"] == "hinf" and m["gamma"] == pytest.approx(d["gamma"], rel=1e-9)
+    r = cli("synth", str(mixed_file), "--objective", "hinf", "--hinf-bound", "1",
+            "--out", str(tmp_path / "Kb.json"))
+    assert r.returncode == 2 and "applies to objective" in r.stderr, r.stderr
 
 
 # --------------------------------------------------------------- the case plants

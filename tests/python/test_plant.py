@@ -373,3 +373,44 @@ def test_max_z_q_model1(m1, design):
 def test_max_z_q_refuses_an_unstable_point(m1, design):
     with pytest.raises(NumericalError, match="not asymptotically stable"):
         plant.max_z_q(m1, design[0], common_weights()["W_cmd"], q0=2000.0)
+
+
+def test_step_peaks_refuses_a_response_too_long_to_sample():
+    """A pole at -6e5 1/s beside a mode decaying at 0.2 1/s (a D-K loop's spread) would
+    need 1.4e8 samples: refused with the numbers, above MAX_STEP_SAMPLES; with
+    the slow mode below the significance threshold the peak is that of the fast part,
+    1 − e^(−6e5 t) up to the horizon where it has decayed by e^−12."""
+    A = np.diag([-6e5, -0.2])
+    b = np.array([6e5, 1e-9])
+    C = np.array([[1.0, 1.0]])
+    with pytest.raises(NumericalError, match=r"needs 1.44e\+08 samples"):
+        plant._step_peaks(A, b, C, np.zeros(1))
+    (peak, _), = plant._step_peaks(A, b, C, np.zeros(1), significance=1e-3)
+    assert peak == pytest.approx(1.0, abs=math.exp(-12.0))
+
+
+def test_streamed_step_peaks_equal_the_whole_response():
+    """The peaks found block by block (256 samples) are those of the whole sampled
+    response held at once (argmax of |C x_k + d| over every k, and the state one sample
+    before it), with peaks inside a block (an oscillation), at k = 0 (a feedthrough that
+    the response then cancels) and at a block start (a slow rise, last at k = 512)."""
+    from scipy.linalg import expm
+
+    A = np.diag([-0.3, -0.3, -50.0, -0.3])
+    A[0, 1], A[1, 0] = 8.0, -8.0
+    b = np.array([1.0, 0.0, 50.0, 0.3])
+    C = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, -1.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
+    d = np.array([0.0, 2.0, 0.0])
+    n, dt, steps = 4, 0.25 / 50.0, 512
+    aug = np.zeros((n + 1, n + 1))
+    aug[:n, :n], aug[:n, n] = A, b
+    E = expm(aug * dt)
+    X = plant._zoh_step_states(E, n, steps, np.zeros(n))
+    Y = np.abs(X @ C.T + d)
+    streamed = plant._sampled_peaks(E, n, steps, C, d)
+    assert len(streamed) == 3
+    for i, (idx, x) in enumerate(streamed):
+        k = int(np.argmax(Y[:, i]))
+        assert idx == k
+        np.testing.assert_array_equal(x, X[max(k - 1, 0)])
+    assert 0 < streamed[0][0] % 256 and streamed[1][0] == 0 and streamed[2][0] == 512

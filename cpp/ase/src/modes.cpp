@@ -5,12 +5,15 @@
 #include <limits>
 
 #include "ase/errors.hpp"
+#include "balance.hpp"
 
 namespace ase {
 
 Eigen::VectorXcd eigenvalues(const Eigen::MatrixXd& A) {
     if (!A.allFinite()) throw NumericalError("system matrix has non-finite entries");
-    Eigen::EigenSolver<Eigen::MatrixXd> es(A, false);
+    Eigen::MatrixXd balanced = A;
+    detail::balance_in_place(balanced);
+    Eigen::EigenSolver<Eigen::MatrixXd> es(balanced, false);
     if (es.info() != Eigen::Success) throw NumericalError("eigenvalue computation did not converge");
     return es.eigenvalues();
 }
@@ -110,9 +113,13 @@ ModalDecomposition modal_decomposition(const Eigen::MatrixXd& A,
                                        const std::vector<std::string>& names,
                                        const Eigen::Matrix2d& mass) {
     check_names(A, names);
-    Eigen::EigenSolver<Eigen::MatrixXd> es(A, true);
+    if (!A.allFinite()) throw NumericalError("system matrix has non-finite entries");
+    // Balanced as eigenvalues() is (the same eigenvalues); V back in A's coordinates.
+    Eigen::MatrixXd balanced = A;
+    const Eigen::VectorXd d = detail::balance_in_place(balanced);
+    Eigen::EigenSolver<Eigen::MatrixXd> es(balanced, true);
     if (es.info() != Eigen::Success) throw NumericalError("eigenvalue computation did not converge");
-    const Eigen::MatrixXcd V = es.eigenvectors();
+    const Eigen::MatrixXcd V = d.cast<std::complex<double>>().asDiagonal() * es.eigenvectors();
     Eigen::PartialPivLU<Eigen::MatrixXcd> lu(V);
     const Eigen::MatrixXcd W = lu.inverse();  // rows: left eigenvectors
     ModalDecomposition out;

@@ -1,7 +1,7 @@
 #pragma once
 // Private: the spectral abscissa max Re λ(A) with one reused eigenvalue solver, so a
 // search that evaluates it hundreds of times allocates its Schur workspace once. Same
-// algorithm as max_real_part (bit-identical values).
+// algorithm as max_real_part (bit-identical values), on the balanced matrix.
 #include <cmath>
 #include <limits>
 
@@ -10,6 +10,7 @@
 
 #include "ase/aeroelastic.hpp"
 #include "ase/errors.hpp"
+#include "balance.hpp"
 #include "small_dense.hpp"
 
 namespace ase::detail {
@@ -18,7 +19,9 @@ class SpectralAbscissa {
 public:
     double operator()(const Eigen::MatrixXd& A) {
         if (!A.allFinite()) throw NumericalError("system matrix has non-finite entries");
-        solver_.compute(A, false);
+        balanced_ = A;
+        balance_in_place(balanced_);
+        solver_.compute(balanced_, false);
         if (solver_.info() != Eigen::Success)
             throw NumericalError("eigenvalue computation did not converge");
         return solver_.eigenvalues().real().maxCoeff();
@@ -26,6 +29,7 @@ public:
 
 private:
     Eigen::EigenSolver<Eigen::MatrixXd> solver_;
+    Eigen::MatrixXd balanced_;
 };
 
 // The spectral abscissa of A(p) at one p and, for each direction of p, its first-order
@@ -45,7 +49,10 @@ public:
     AbscissaReach operator()(const Eigen::MatrixXd& A, const Eigen::MatrixXd& Bp,
                              const Eigen::MatrixXd& Cp) {
         if (!A.allFinite()) throw NumericalError("system matrix has non-finite entries");
-        solver_.compute(A, true);
+        // In balanced coordinates D⁻¹ A D the rate is that of D⁻¹ Bp and Cp D.
+        balanced_ = A;
+        const Eigen::VectorXd d = balance_in_place(balanced_);
+        solver_.compute(balanced_, true);
         if (solver_.info() != Eigen::Success)
             throw NumericalError("eigenvalue computation did not converge");
         const Eigen::VectorXcd& lam = solver_.eigenvalues();
@@ -55,8 +62,8 @@ public:
         X_ = solver_.eigenvectors();
         lu_.compute(X_);
         Xinv_ = lu_.inverse();
-        W_ = Xinv_ * Bp.cast<std::complex<double>>();
-        Z_ = Cp.cast<std::complex<double>>() * X_;
+        W_ = Xinv_ * (d.cwiseInverse().asDiagonal() * Bp).cast<std::complex<double>>();
+        Z_ = (Cp * d.asDiagonal()).cast<std::complex<double>>() * X_;
         for (Eigen::Index i = 0; i < lam.size(); ++i) {
             // Eigenvalue condition number |x| |y| / |yᴴ x| (columns of X have unit norm).
             const double kappa = Xinv_.row(i).norm();
@@ -97,6 +104,7 @@ public:
 private:
     static constexpr double kMaxCondition = 1e6;
     Eigen::EigenSolver<Eigen::MatrixXd> solver_;
+    Eigen::MatrixXd balanced_;
     Eigen::PartialPivLU<Eigen::MatrixXcd> lu_;
     Eigen::MatrixXcd X_, Xinv_, W_, Z_;
 };

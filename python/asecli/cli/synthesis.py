@@ -153,12 +153,17 @@ def cmd_synth(a):
 
 def _synth_overrides(a) -> dict:
     """Case-file overrides of ``synth --objective/--h2-weight/--hinf-bound``; a trade-off
-    given here replaces the file's (the other key is removed)."""
+    given here replaces the file's (the other key is removed), and ``--objective hinf|h2``
+    on a mixed case file designs that controller for the same plant."""
     from ..errors import InvalidInput
 
     out = {}
     if a.objective:
         out["synthesis.objective"] = a.objective
+    if a.objective in ("hinf", "h2"):
+        # the file's mixed-design keys belong to the objective replaced here
+        for key in ("hinf_channels", "h2_channels", "hinf_bound", "h2_weight"):
+            out[f"synthesis.{key}"] = None
     for flag, key, other in (("h2_weight", "h2_weight", "hinf_bound"),
                              ("hinf_bound", "hinf_bound", "h2_weight")):
         value = getattr(a, flag)

@@ -103,8 +103,7 @@ def _midpoints(case: Case, sched, designs, timeout: float, say) -> list:
             direct = envelope_case(case, m, h, qd)
             out.append({"mach": float(m), "altitude": float(h), "q": direct.design.q,
                         "q_dist": qd,
-                        **direct_comparison(case, sched.controller((m, h)), direct, timeout,
-                                            v.ZQ_SIGNIFICANCE)})
+                        **direct_comparison(case, sched.controller((m, h)), direct, timeout)})
     return out
 
 

@@ -78,8 +78,7 @@ def midpoint_check(case: Case, sched, q: float, q_dist, timeout: float) -> dict:
                                 point_case(case, sched.line, q, q_dist), timeout)}
 
 
-def direct_comparison(case: Case, Ks, direct_case: Case, timeout: float,
-                      zq_significance=None) -> dict:
+def direct_comparison(case: Case, Ks, direct_case: Case, timeout: float) -> dict:
     """The frozen schedule ``Ks`` against a direct design of ``direct_case`` at that
     case's design point: relative L∞ distance of the controllers and both loops'
     nominal performance norms and command bandwidths (the plant: ``direct_case``'s
@@ -89,7 +88,7 @@ def direct_comparison(case: Case, Ks, direct_case: Case, timeout: float,
     Kd = point_design(direct_case, timeout).reduced
     gap = linf_norm(Ks.continuous - Kd.continuous)[0] / linf_norm(Kd.continuous)[0]
     d = direct_case.design
-    a, b = (v.frozen_point(case, K, d.speed, d.q, direct_case.model, zq_significance)
+    a, b = (v.frozen_point(case, K, d.speed, d.q, direct_case.model)
             for K in (Ks, Kd))
     return {"relative_linf_difference": float(gap),
             "performance_scheduled": a["performance_hinf"],

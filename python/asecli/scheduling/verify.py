@@ -55,9 +55,10 @@ DEG = math.pi / 180.0
 # Airspeeds of the envelope scan along the line (sign changes of the spectral abscissa
 # between them are refined by bisection).
 ENVELOPE_POINTS = 400
-# Compressible loops (a controller pole near -1e5 1/s beside a structural mode decaying at
-# 0.2 1/s that the command hardly excites): modes below this share of the z_q step
-# response set neither its time step nor its horizon (synthesis.plant._step_peaks).
+# Loops with a controller pole near -1e5 1/s beside a structural mode decaying at 0.2 1/s
+# that the command hardly excites (compressible cases; Model 1's g-method: 2.6e7 samples
+# of 34 states): modes below this share of the z_q step response set neither its time
+# step nor its horizon (synthesis.plant._step_peaks).
 ZQ_SIGNIFICANCE = 1e-3
 
 
@@ -73,7 +74,7 @@ def grid_q(q_nodes, per_interval: int) -> np.ndarray:
 
 
 def frozen_point(case: Case, controller: Controller, speed: float, q: float,
-                 model=None, zq_significance=None) -> dict:
+                 model=None, zq_significance=ZQ_SIGNIFICANCE) -> dict:
     """Closed-loop measures of ``controller`` frozen at (``speed``, ``q``): stability,
     spectral abscissa [1/s], nominal performance H∞ norm, −3 dB command bandwidth [Hz]
     and peak |z_q| after a 1° command step (plunge [N/Pa], pitch [N m/Pa]). ``model``:
@@ -135,8 +136,7 @@ def frozen_envelope_grid(case: Case, sched, single: Controller, machs, altitudes
             pt = isa_point(m, h)
             x = (float(m), float(h))
             rows.append({**pt, "aero": model.aero.description, "design_point": x in nodes,
-                         **{who: frozen_point(case, K, pt["speed"], pt["q"], model,
-                                              ZQ_SIGNIFICANCE)
+                         **{who: frozen_point(case, K, pt["speed"], pt["q"], model)
                             for who, K in (("scheduled", sched.controller(x)),
                                            ("single", single))}})
             if progress:

@@ -32,7 +32,8 @@ six decades), states diagonally balanced, then balanced so that the LMI's X and 
 of one size, controls and measurements normalised (none of which changes a closed-loop
 norm once undone; the H2 norm scales by √ω₀ with time, which is undone too). Singular
 plants (the bundled cases: exactly known weight states, states a channel never sees) are
-first restricted to their structural part and regularised by calibrated extra inputs
+first restricted to their structural part (and to the states their Hankel singular
+values do not mark as negligible, ``minimal_part``) and regularised by calibrated extra inputs
 and outputs whose effect on the norms is bounded (docs/mixed.md, "Singular plants").
 The strict inequalities are imposed with a margin ``eps`` (≼ −εI, 𝒳 ≽ εI).
 With both objectives the plant's invertible control and measurement weights (W_act,
@@ -73,7 +74,7 @@ from ..lti.norms import h2_norm, linf_norm, sigma_max_sweep
 from .absorb import shifted_plant
 
 __all__ = ["MixedResult", "mixed_synthesis", "channel_indices", "structural_part",
-           "regularised_plant", "EPS_MARGIN", "SOLVER_TOL", "REG_EPS"]
+           "minimal_part", "regularised_plant", "EPS_MARGIN", "SOLVER_TOL", "REG_EPS"]
 
 # Strict-feasibility margin of every LMI in the scaled coordinates (objectives of
 # order one after the scaling): well above Clarabel's feasibility
@@ -82,6 +83,12 @@ __all__ = ["MixedResult", "mixed_synthesis", "channel_indices", "structural_part
 EPS_MARGIN = 1e-7
 # Clarabel's relative gap and feasibility tolerances.
 SOLVER_TOL = 1e-8
+# Clarabel's statuses whose point is used: "optimal", and "optimal_inaccurate" (Clarabel's
+# AlmostSolved) with its reduced feasibility tolerance set to SOLVER_TOL in _run, so that
+# the point is as feasible as an optimal one and only the duality gap is looser (5e-5):
+# the bounds are evaluated at the point and the controller checked on the plant either
+# way (docs/mixed.md, "Absorbed weights": the compressible cases stop there).
+SOLVED = ("optimal", "optimal_inaccurate")
 # Relative tolerance of the bisection on the objective (_bisect), as SB10AD's γ-bisection.
 OBJ_RTOL = 1e-3
 # Size of the regularising inputs and outputs in the scaled coordinates
@@ -98,6 +105,11 @@ H2_SCALES = (1.0, 3.0, 10.0)
 # Eigenvalues of the LQG Riccati solutions below this fraction of the largest mark a
 # singular direction (case 1: 1e-33 … 3.5e-16, against 2e-8 for the smallest regular one).
 REG_NULL = 1e-10
+# Hankel singular values of the LMIs' plant (scaled, w and u to z and y) below this
+# fraction of the largest mark states it does not need (minimal_part): the compressible
+# cases' aerodynamic lag states, 1e-10 … 1e-22 of the largest (Model 1's smallest kept:
+# 2.8e-8 on case 1), whose near-singular Lyapunov directions stop Clarabel.
+MINIMAL_RTOL = 1e-9
 
 
 @dataclasses.dataclass
@@ -372,6 +384,47 @@ def structural_part(P, nmeas, ncon, *, hinf_channel=None, h2_channel=None):
     return ct.ss(A[np.ix_(keep, keep)], B[np.ix_(keep, cols)], C[np.ix_(rows, keep)],
                  D[np.ix_(rows, cols)], inputs=w + b.u, outputs=z + b.y,
                  states=[P.state_labels[i] for i in keep], name=f"{P.name}_part")
+
+
+def minimal_part(P, nmeas, ncon, rtol=MINIMAL_RTOL):
+    """``(P_min, record)``: ``P`` without the states that its Hankel singular values
+    mark as not needed, by balanced truncation of its stable part (SLICOT AB09AD via
+    :func:`asecli.lti.reduction.reduce`; unstable poles kept), in the LMIs' scaled
+    coordinates (:func:`_scale`: time, states, controls and measurements normalised),
+    every state with σᵢ < ``rtol`` σ₁ dropped; same signals, D unchanged.
+
+    An approximation, not exact: the scaled plant w, u → z, y changes by at most
+    2 Σ σ_dropped in H∞ norm (``record["error_bound"]``, relative to σ₁ in
+    ``record["error_bound_rel"]``), and the LMI bounds are those of the truncated
+    plant; the controller's loop is therefore checked on the full plant as always,
+    which is what certifies it (docs/mixed.md, "Absorbed weights"). ``P`` itself when
+    nothing is dropped (``record["dropped"]`` 0)."""
+    import control as ct
+
+    from ..lti.reduction import hankel_singular_values, reduce
+    from .riccati import _partition
+
+    b = _partition(P, nmeas, ncon)
+    s = _scale(b)
+    nw, nz = s.B1.shape[1], s.C1.shape[0]
+    scaled = ct.ss(s.A, np.hstack([s.B1, s.B2]), np.vstack([s.C1, s.C2]), np.zeros(P.D.shape))
+    hsv = hankel_singular_values(scaled)
+    small = hsv.hsv < rtol * hsv.hsv[0] if hsv.hsv.size else np.zeros(0, dtype=bool)
+    tail = float(2 * hsv.hsv[small].sum())
+    record = dict(dropped=int(small.sum()), rtol=rtol, error_bound=tail,
+                  error_bound_rel=tail / float(hsv.hsv[0]) if hsv.hsv.size else 0.0)
+    if not small.any():
+        return P, record
+    r = reduce(scaled, P.nstates - int(small.sum()), "balanced")
+    # back to P's units: A = ω₀ Ã, B = ω₀ [B̃1, B̃2 / su], C = [C̃1; sy C̃2]
+    A, B, C = (np.asarray(M, dtype=float) for M in (r.A, r.B, r.C))
+    B = s.omega0 * np.hstack([B[:, :nw], B[:, nw:] / s.su[None, :]])
+    C = np.vstack([C[:nz], C[nz:] * s.sy[:, None]])
+    record["dropped"] = P.nstates - r.nstates
+    return ct.ss(s.omega0 * A, B, C, P.D, inputs=list(P.input_labels),
+                 outputs=list(P.output_labels),
+                 states=[f"xmin[{i}]" for i in range(r.nstates)],
+                 name=f"{P.name}_minimal"), record
 
 
 def regularised_plant(P, nmeas, ncon, *, hinf_channel=None, h2_channel=None,
@@ -710,17 +763,18 @@ def _conic_problem(gamma, nu2, trade, cons, objective_cap, minimise):
 
 def _run(prob, time_limit):
     """Clarabel on one problem: (status, iterations, seconds); a numerical breakdown is
-    status ``"solver_error"``."""
+    status ``"solver_error"``, and ``"optimal_inaccurate"`` one whose point is feasible to
+    SOLVER_TOL with a looser gap (``SOLVED``)."""
     import cvxpy as cp
 
     t0 = time.perf_counter()
     try:
         with warnings.catch_warnings():
-            # cvxpy warns of an inaccurate solution; only status optimal is used
+            # cvxpy warns of an inaccurate solution; its point is used only as SOLVED says
             warnings.filterwarnings("ignore", "Solution may be inaccurate", UserWarning)
             prob.solve(solver=cp.CLARABEL, time_limit=float(time_limit),
                        tol_gap_abs=SOLVER_TOL, tol_gap_rel=SOLVER_TOL, tol_feas=SOLVER_TOL,
-                       max_iter=400)
+                       reduced_tol_feas=SOLVER_TOL, max_iter=400)
     except cp.error.SolverError:
         return "solver_error", 0, time.perf_counter() - t0
     stats = prob.solver_stats
@@ -788,7 +842,7 @@ def _bisect(s: _Scaled, hinf, h2, trade, h2_scale, lower, deadline, alpha=None,
     OBJ_RTOL. An H2 design alone has its objective minimised instead of the problem
     without a cap: Clarabel does solve that one (case 1: +0.03 % of SB10HD's optimum,
     where the feasibility problem at the optimum (1 + OBJ_RTOL) fails). A probe whose
-    status is not optimal counts as infeasible (the bracket's lower end is then the
+    status is not in ``SOLVED`` counts as infeasible (the bracket's lower end is then the
     solver's, not proven). With both objectives the problem with the objective
     minimised comes first, at each H2 scale factor of ``H2_SCALES`` in turn, the
     bisection only if none solves. With ``alpha`` the problem is the dilated one
@@ -814,13 +868,13 @@ def _bisect(s: _Scaled, hinf, h2, trade, h2_scale, lower, deadline, alpha=None,
                                               h2_scale=h2_scale, minimise=minimise)
         status, iters, secs = _run(prob, remaining)
         point, exact = None, None
-        if status == "optimal":
+        if status in SOLVED:
             gamma, nu2, objective, exact = _point_bounds(parts, tr)
             if factor != 1.0 and nu2 is not None:
                 nu2 *= r
                 objective = nu2 if "hinf_bound" in trade else gamma + trade["h2_weight"] * nu2
             point = dict(v={k: np.atleast_2d(x.value) for k, x in v.items()},
-                         gamma=gamma, nu2=nu2, objective=objective)
+                         gamma=gamma, nu2=nu2, objective=objective, status=status)
         probes.append(dict(cap="minimised" if minimise else None if cap is None
                            else float(cap), status=status, iterations=iters, time_s=secs,
                            exact_bounds=exact, dilation=alpha, h2_scale_factor=factor))
@@ -937,9 +991,11 @@ def mixed_synthesis(P, nmeas, ncon, *, hinf_channel=None, h2_channel=None,
     weights"), and not with one (those solve on the plant as it is, and absorbing adds
     two controller states).
     The LMIs are solved on the channels' :func:`structural_part` of the plant (exact),
-    made regular by :func:`regularised_plant` with ``eps = regularisation`` (0: as it
-    is); the bounds then hold for the regularised channels, and so for the plant's own,
-    on which the controller's norms are recomputed and checked.
+    without the states :func:`minimal_part` finds negligible (balanced truncation at
+    Hankel singular values below ``MINIMAL_RTOL`` of the largest), made regular by
+    :func:`regularised_plant` with ``eps = regularisation`` (0: as it is), and, if that
+    gives no certified controller, on the unregularised plant; the controller's loop is
+    rebuilt on the plant itself and its norms recomputed and checked there.
 
     Raises
     ------
@@ -950,7 +1006,7 @@ def mixed_synthesis(P, nmeas, ncon, *, hinf_channel=None, h2_channel=None,
         infeasibility, a numerical error or its time limit on every one); the controller
         cannot be reconstructed; or its closed loop fails the certificate check.
     """
-    from .riccati import _partition, gamma_floor
+    from .riccati import _partition
 
     t0 = time.perf_counter()
     if hinf_channel is None and h2_channel is None:
@@ -995,10 +1051,90 @@ def mixed_synthesis(P, nmeas, ncon, *, hinf_channel=None, h2_channel=None,
         shifted = None
     P_l = structural_part(shifted.P if shifted else P, nmeas, ncon, hinf_channel=hinf_channel,
                           h2_channel=h2_channel)
+    P_l, minimal = minimal_part(P_l, nmeas, ncon)
+    deadline = time.perf_counter() + timeout
+    # SGC97's common Lyapunov matrix (dilation None, and one objective alone, where it
+    # is exact), or the dilated LMIs at each α in turn within the time limit
+    alphas = ([None] if dilation is None or (dilation == "auto" and not both) else
+              list(DILATIONS) if dilation == "auto" else [float(dilation)])
+    # The regularised plant first; the plant as it is if that gives no certified
+    # controller (docs/mixed.md, "Absorbed weights": on the compressible q-method cases
+    # Clarabel fails at its first step on every regularised problem and solves the
+    # unregularised one). Not where the regularisation added nothing.
+    probes, tried, design, error, unchanged = [], [], None, None, False
+    for eps in (float(regularisation), 0.0) if regularisation else (0.0,):
+        if design is not None or (eps == 0.0 and (unchanged or
+                                                  time.perf_counter() >= deadline)):
+            break
+        lmi = _lmi_data(P_l, nmeas, ncon, hinf_channel, h2_channel, eps, trade)
+        unchanged = lmi.plant.ninputs + lmi.plant.noutputs == P_l.ninputs + P_l.noutputs
+        for alpha in alphas:
+            if alpha is not None and design is not None and time.perf_counter() >= deadline:
+                break
+            try:
+                best, bracket, _, stop = _bisect(lmi.s, lmi.hinf, lmi.h2, lmi.trade, lmi.beta,
+                                                 lmi.lower, deadline, alpha=alpha,
+                                                 probes=probes)
+                cand = _certified(P, lmi.s, b, best, lmi.beta, nmeas, ncon, hinf, h2, d11_h2,
+                                  lift=shifted.controller if shifted else None)
+            except NumericalError as e:
+                error = e
+                tried.append(dict(dilation=alpha, regularisation=eps, error=str(e)))
+                continue
+            tried.append(dict(dilation=alpha, regularisation=eps,
+                              objective=float(best["objective"]),
+                              gamma_bound=cand["gamma_bound"], h2_bound=cand["h2_bound"]))
+            if design is None or best["objective"] < design[0]["objective"]:
+                design = (best, bracket, stop, alpha, cand, lmi, eps)
+    if design is None:
+        if len(alphas) > 1:
+            raise NumericalError(f"mixed synthesis: no certified controller at any dilation "
+                                 f"α in {alphas}; at α = {alphas[-1]:g}: {error}")
+        raise error
+    best, bracket, stop, alpha, c, lmi, eps = design
+    names = lambda ch: (list(ch[0]), list(ch[1]))  # noqa: E731
+    return MixedResult(
+        c["K"], c["cl"], c["gamma_inf"], c["h2_norm"], c["gamma_bound"], c["h2_bound"],
+        float(best["objective"]),
+        names(hinf_channel) if hinf_channel else ([], []),
+        names(h2_channel) if h2_channel else ([], []), trade, c["cond"], c["cond_xy"],
+        c["cert_rtol"], c["abscissa"],
+        dict(name="Clarabel", status=best["status"],
+             stop_reason=stop, formulation="sgc97" if alpha is None else "dilated",
+             dilation=alpha, dilations=tried,
+             problems=len(probes), iterations=sum(p["iterations"] for p in probes),
+             solve_time_s=sum(p["time_s"] for p in probes),
+             bracket=[float(x) for x in bracket], lower_bound=float(lmi.lower),
+             probes=probes, eps_margin=EPS_MARGIN, tol=SOLVER_TOL, rtol=OBJ_RTOL,
+             omega0=lmi.s.omega0,
+             h2_scale=lmi.beta, lmi_states=int(lmi.plant.nstates),
+             absorbed=[w.to_dict() for w in shifted.weights] if shifted else [],
+             minimal=minimal,
+             lmi_inputs=lmi.plant.ninputs - ncon, lmi_outputs=lmi.plant.noutputs - nmeas),
+        d11_norm, time.perf_counter() - t0, eps)
+
+
+@dataclasses.dataclass(frozen=True)
+class _LmiData:
+    plant: object        # the LMIs' plant (structural, minimal, regularised part)
+    s: _Scaled
+    hinf: tuple | None   # (w columns, z rows) of each channel in it
+    h2: tuple | None
+    beta: float          # the H2 input scale
+    trade: dict          # the trade-off in the scaled units
+    lower: float         # proven lower bound of the objective
+
+
+def _lmi_data(P_l, nmeas, ncon, hinf_channel, h2_channel, eps, trade) -> _LmiData:
+    """The LMIs' data from the plant ``P_l`` (structural and minimal part), regularised
+    with ``eps`` (0: as it is): scaled coordinates, H2 scale β, balancing for one
+    objective alone, the trade-off in scaled units and the objective's lower bound."""
+    from .riccati import _partition, gamma_floor
+
     hinf_ch, h2_ch = hinf_channel, h2_channel
-    if regularisation:
+    if eps:
         P_l, hinf_ch, h2_ch = regularised_plant(P_l, nmeas, ncon, hinf_channel=hinf_ch,
-                                                h2_channel=h2_ch, eps=regularisation)
+                                                h2_channel=h2_ch, eps=eps)
     b_l = _partition(P_l, nmeas, ncon)
     hinf_l = channel_indices(P_l, nmeas, ncon, *hinf_ch) if hinf_ch else None
     h2_l = channel_indices(P_l, nmeas, ncon, *h2_ch) if h2_ch else None
@@ -1032,53 +1168,7 @@ def mixed_synthesis(P, nmeas, ncon, *, hinf_channel=None, h2_channel=None,
     nu2_lo = 1.0 if lqg else 0.0
     lower = (g_lo if h2_l is None else nu2_lo if hinf_l is None or "hinf_bound" in trade
              else g_lo + scaled_trade["h2_weight"] * nu2_lo)
-    deadline = time.perf_counter() + timeout
-    # SGC97's common Lyapunov matrix (dilation None, and one objective alone, where it
-    # is exact), or the dilated LMIs at each α in turn within the time limit
-    alphas = ([None] if dilation is None or (dilation == "auto" and not both) else
-              list(DILATIONS) if dilation == "auto" else [float(dilation)])
-    probes, tried, design, error = [], [], None, None
-    for alpha in alphas:
-        if alpha is not None and design is not None and time.perf_counter() >= deadline:
-            break
-        try:
-            best, bracket, _, stop = _bisect(s, hinf_l, h2_l, scaled_trade, beta, lower,
-                                             deadline, alpha=alpha, probes=probes)
-            cand = _certified(P, s, b, best, beta, nmeas, ncon, hinf, h2, d11_h2,
-                              lift=shifted.controller if shifted else None)
-        except NumericalError as e:
-            error = e
-            tried.append(dict(dilation=alpha, error=str(e)))
-            continue
-        tried.append(dict(dilation=alpha, objective=float(best["objective"]),
-                          gamma_bound=cand["gamma_bound"], h2_bound=cand["h2_bound"]))
-        if design is None or best["objective"] < design[0]["objective"]:
-            design = (best, bracket, stop, alpha, cand)
-    if design is None:
-        if len(tried) > 1:
-            raise NumericalError(f"mixed synthesis: no certified controller at any dilation "
-                                 f"α in {alphas}; at α = {alphas[-1]:g}: {error}")
-        raise error
-    best, bracket, stop, alpha, c = design
-    names = lambda ch: (list(ch[0]), list(ch[1]))  # noqa: E731
-    return MixedResult(
-        c["K"], c["cl"], c["gamma_inf"], c["h2_norm"], c["gamma_bound"], c["h2_bound"],
-        float(best["objective"]),
-        names(hinf_channel) if hinf_channel else ([], []),
-        names(h2_channel) if h2_channel else ([], []), trade, c["cond"], c["cond_xy"],
-        c["cert_rtol"], c["abscissa"],
-        dict(name="Clarabel", status="optimal",
-             stop_reason=stop, formulation="sgc97" if alpha is None else "dilated",
-             dilation=alpha, dilations=tried,
-             problems=len(probes), iterations=sum(p["iterations"] for p in probes),
-             solve_time_s=sum(p["time_s"] for p in probes),
-             bracket=[float(x) for x in bracket], lower_bound=float(lower),
-             probes=probes, eps_margin=EPS_MARGIN, tol=SOLVER_TOL, rtol=OBJ_RTOL,
-             omega0=s.omega0,
-             h2_scale=beta, lmi_states=int(b_l.A.shape[0]),
-             absorbed=[w.to_dict() for w in shifted.weights] if shifted else [],
-             lmi_inputs=len(b_l.w), lmi_outputs=len(b_l.z)),
-        d11_norm, time.perf_counter() - t0, float(regularisation))
+    return _LmiData(P_l, s, hinf_l, h2_l, beta, scaled_trade, lower)
 
 
 def _certified(P, s: _Scaled, b, best, beta, nmeas, ncon, hinf, h2, d11_h2,

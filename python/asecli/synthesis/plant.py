@@ -37,6 +37,11 @@ METHODS = ("q", "g", "gq", "gk")
 
 # W_q1 = 1/(Z_Q_MARGIN max|z_q|), W_q2 = q_dist Z_Q_MARGIN max|z_q| (docs/user-guide.md: Weights, generalised plant and cases).
 Z_Q_MARGIN = 1.5
+# Most samples of _step_peaks' exact step response (streamed, so time rather than memory
+# is the limit: about 3 s per 10^7 samples of 30 states, measured): a loop with a fast pole beside
+# a slow, lightly damped mode would otherwise run for hours (a D-K controller: 6e5 1/s
+# beside 0.21 1/s is 1.4e8 samples).
+MAX_STEP_SAMPLES = 20_000_000
 
 # Weight name -> (input signal, output signal) inside the generalised plant; a weight's
 # own names are replaced by these. The engine's signals (z_q_h, alpha, ...) keep their
@@ -350,12 +355,14 @@ def z_q_peaks(model: Model, speed: float, W_cmd, q0: float = 0.0) -> list:
     return _step_peaks(sys.A, sys.B[:, 0], sys.C, sys.D[:, 0])
 
 
-def _zoh_step_states(E, n, steps, x0, block=256):
-    """States x_0 = x0 ... x_steps under a unit step, E = expm([[A, b], [0, 0]] dt).
+def _zoh_step_blocks(E, n, steps, x0, block=256):
+    """(k, X) for k = 0, block, 2 block, ... ≤ steps: X holds the states x_k ... x_(k+block)
+    under a unit step from x0, E = expm([[A, b], [0, 0]] dt).
 
     Blocks of ``block`` samples are formed at once from precomputed powers of the
     transition matrix, since a Python loop over 10^5 samples (fast compressible aero
-    lags at slow structural decay) would dominate the run time.
+    lags at slow structural decay) would dominate the run time; yielded one at a time so
+    that a long response is never held whole.
     """
     Ad, bd = E[:n, :n], E[:n, n]
     powers = np.empty((block + 1, n, n))
@@ -364,11 +371,35 @@ def _zoh_step_states(E, n, steps, x0, block=256):
     for j in range(block):
         powers[j + 1] = Ad @ powers[j]
         forced[j + 1] = Ad @ forced[j] + bd
-    X = np.empty((steps + 1 + block, n))
     for k in range(0, steps + 1, block):
-        X[k:k + block + 1] = powers @ x0 + forced
-        x0 = X[k + block]
+        X = powers @ x0 + forced
+        yield k, X
+        x0 = X[block]
+
+
+def _zoh_step_states(E, n, steps, x0, block=256):
+    """States x_0 = x0 ... x_steps under a unit step (:func:`_zoh_step_blocks`)."""
+    X = np.empty((steps + 1 + block, n))
+    for k, Xb in _zoh_step_blocks(E, n, steps, x0, block):
+        X[k:k + block + 1] = Xb
     return X[:steps + 1]
+
+
+def _sampled_peaks(E, n, steps, C, d, block=256):
+    """Per output row of C: (the first sample index of max |C x_k + d| over k ≤ steps,
+    the state one sample before it, x_max(k−1, 0)), streamed block by block."""
+    best = [(-1.0, 0, None) for _ in range(C.shape[0])]
+    before = None                       # x_(k−1) of the block starting at k
+    for k, X in _zoh_step_blocks(E, n, steps, np.zeros(n), block):
+        rows = min(block, steps + 1 - k)
+        Y = np.abs(X[:rows] @ C.T + d)
+        for i in range(C.shape[0]):
+            j = int(np.argmax(Y[:, i]))
+            if Y[j, i] > best[i][0]:
+                x = X[j - 1] if j > 0 else (X[0] if before is None else before)
+                best[i] = (float(Y[j, i]), k + j, x.copy())
+        before = X[block - 1]
+    return [(idx, x) for _, idx, x in best]
 
 
 def _significant_modes(A, b, C, fraction):
@@ -413,16 +444,20 @@ def _step_peaks(A, b, C, d, refine=64, significance=None):
     dt = 0.25 / fast
     steps = int(math.ceil(12.0 / decay / dt))
     n = A.shape[0]
+    if steps > MAX_STEP_SAMPLES:
+        raise NumericalError(
+            f"max|z_q|: the step response needs {steps:.3g} samples (fastest pole "
+            f"{fast:.3g} 1/s, slowest decay {decay:.3g} 1/s), more than "
+            f"{MAX_STEP_SAMPLES:.3g}; modes below a share of the response can be left out "
+            "of the sampling (significance)")
     # expm of [[A, b], [0, 0]] gives the exact state transition under a unit step.
     aug = np.zeros((n + 1, n + 1))
     aug[:n, :n], aug[:n, n] = A, b
-    X = _zoh_step_states(expm(aug * dt), n, steps, np.zeros(n))
-    Y = X @ C.T + d
     E_fine = expm(aug * (dt / refine))
     peaks = []
-    for i in range(C.shape[0]):
-        k = max(int(np.argmax(np.abs(Y[:, i]))) - 1, 0)
-        y = np.abs(_zoh_step_states(E_fine, n, 2 * refine, X[k]) @ C[i] + d[i])
+    for i, (idx, x) in enumerate(_sampled_peaks(expm(aug * dt), n, steps, C, d)):
+        k = max(idx - 1, 0)
+        y = np.abs(_zoh_step_states(E_fine, n, 2 * refine, x) @ C[i] + d[i])
         j = int(np.argmax(y))
         peaks.append((float(y[j]), float((k + j / refine) * dt)))
     return peaks
