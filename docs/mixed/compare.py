@@ -67,8 +67,7 @@ def _limits(case, controller, q_range):
     mu = an.instability_limits(model, controller, U, q0, q_range)
     p = an.rebuilt_limits(model, controller, U, q0, q_range)
     rmu = an.real_mu_limits(model, controller, U, q0)
-    bw = an.command_response(model, controller, U, q0)
-    zq = frozen_point(case, controller, U, q0)
+    at_q0 = frozen_point(case, controller, U, q0)   # bandwidth and z_q peaks at q0
 
     def q(x):
         return None if x is None else x.q
@@ -79,9 +78,9 @@ def _limits(case, controller, q_range):
             "real_mu_q_upper_Pa": rmu["upper"] and rmu["upper"]["q"],
             "real_mu_q_lower_Pa": rmu["lower"] and rmu["lower"]["q"],
             "unstable_at_design": mu.unstable_at_design,
-            "bandwidth_hz_at_q0": bw.bandwidth_hz,
-            "z_q_plunge_N_per_Pa_per_deg": zq["z_q_plunge_per_deg"],
-            "z_q_pitch_Nm_per_Pa_per_deg": zq["z_q_pitch_per_deg"]}
+            "bandwidth_hz_at_q0": at_q0["bandwidth_hz"],
+            "z_q_plunge_N_per_Pa_per_deg": at_q0["z_q_plunge_per_deg"],
+            "z_q_pitch_Nm_per_Pa_per_deg": at_q0["z_q_pitch_per_deg"]}
 
 
 def compare(number, own_file, mixed_file) -> list:
